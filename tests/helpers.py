@@ -1,0 +1,33 @@
+"""Small helpers shared by the tests: build an env, start it from an exact state, step it."""
+
+import torch
+from tensordict import TensorDict
+
+from uavvlc.config import ScenarioConfig
+from uavvlc.env import UavVlcEnv
+
+
+def make_env(batch_size: int = 4, seed: int = 0, **scenario) -> UavVlcEnv:
+    return UavVlcEnv(ScenarioConfig(**scenario), batch_size=batch_size, seed=seed)
+
+
+def start_from(env: UavVlcEnv, **state: torch.Tensor) -> TensorDict:
+    """Reset ``env`` exactly to the given ``("state", key)`` entries (others drawn at random)."""
+    td = TensorDict({("state", key): value for key, value in state.items()}, batch_size=env.batch_size)
+    return env.reset(td, set_state=True)
+
+
+def step_with(env: UavVlcEnv, td: TensorDict, action: torch.Tensor) -> TensorDict:
+    td = td.clone()
+    td.set(("agents", "action"), action.to(env.dtype))
+    return env.step(td)["next"]
+
+
+def action_for(cfg: ScenarioConfig, batch: int, accel=0.0, assoc=-1.0, power=-1.0) -> torch.Tensor:
+    """A constant action ``[B, F, 3 + 2M]``: the three blocks filled with the given values."""
+    F, M = cfg.num_uavs, cfg.num_users
+    action = torch.empty(batch, F, cfg.action_dim, dtype=getattr(torch, cfg.dtype))
+    action[..., :3] = accel
+    action[..., 3 : 3 + M] = assoc
+    action[..., 3 + M :] = power
+    return action

@@ -1,0 +1,238 @@
+"""Scenario configuration: every number of SPEC sections 1-7, with the SPEC default.
+
+The dataclasses double as Hydra structured configs (``conf/scenario/*.yaml`` are merged onto
+them), so a misspelt key or a wrong type fails when the config is composed. Value checks that
+a type cannot express (ranges, names, divisibility) live in :meth:`ScenarioConfig.validate`,
+which raises one :class:`ConfigError` listing every bad key with its allowed values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
+
+MOTION_MODELS = ("constant_acceleration", "constant_velocity")
+USER_MOBILITY_MODELS = ("gauss_markov", "random_walk", "static")
+GLOBAL_REWARDS = ("interference", "team")
+DTYPES = ("float32", "float64")
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of range or unknown; the message names key and allowed values."""
+
+
+@dataclass
+class ChannelConfig:
+    """VLC line-of-sight channel and receiver (SPEC 3)."""
+
+    lambertian_order: float = 1.0  # m_L [D5]; ignored when half_power_angle_deg is set
+    half_power_angle_deg: float | None = None  # Phi_half; sets m_L = -ln 2 / ln cos(Phi_half)
+    pd_area: float = 1e-4  # A_r, m^2
+    filter_gain: float = 1.0  # T_s
+    refractive_index: float = 1.5  # n
+    field_of_view_deg: float = 60.0  # psi_c
+    responsivity: float = 0.53  # mu, A/W
+    bandwidth: float = 20e6  # B_w, Hz [D7]
+    noise_psd: float = 1e-22  # sigma^2, A^2/Hz [D8]
+    inter_cell_interference: bool = False  # [D10] add I_inter to the SINR
+
+    @property
+    def effective_lambertian_order(self) -> float:
+        if self.half_power_angle_deg is None:
+            return self.lambertian_order
+        return -math.log(2.0) / math.log(math.cos(math.radians(self.half_power_angle_deg)))
+
+    @property
+    def concentrator_gain(self) -> float:
+        """g = n^2 / sin^2(psi_c) [D6]."""
+        return self.refractive_index**2 / math.sin(math.radians(self.field_of_view_deg)) ** 2
+
+    @property
+    def noise_power(self) -> float:
+        """B_w * sigma^2, A^2."""
+        return self.bandwidth * self.noise_psd
+
+
+@dataclass
+class ScenarioConfig:
+    """The simulated system (SPEC 1-7). Defaults are the SPEC's; ``paper()`` is the paper preset."""
+
+    # --- entities and time (SPEC 1)
+    num_uavs: int = 3  # F
+    num_users: int = 9  # M
+    slots_per_frame: int = 100  # N
+    decisions_per_frame: int = 10  # K, must divide N
+    frames_per_episode: int = 50  # T
+    slot_duration: float = 1e-3  # delta, s
+    # --- UAV motion (SPEC 2)
+    motion: str = "constant_acceleration"  # or constant_velocity [D3]
+    max_acceleration_axis: float = 2.0  # a_max per axis, m/s^2
+    max_velocity_axis: float = 10.0  # v_max per axis, m/s
+    area_center_x: float = 25.0  # x_mid, m
+    area_center_y: float = 25.0  # y_mid, m
+    area_radius: float = 50.0  # m
+    altitude_min: float = 5.0  # z_min, m [D2]
+    altitude_max: float = 100.0  # z_max, m
+    # --- user mobility (SPEC 2) [D4]
+    user_mobility: str = "gauss_markov"  # or random_walk, static
+    user_max_velocity_axis: float = 5.0  # m/s
+    gauss_markov_memory: float = 0.8  # alpha_u
+    gauss_markov_sigma: float = 2.0  # sigma_u, m/s
+    # --- channel (SPEC 3)
+    channel: ChannelConfig = field(default_factory=ChannelConfig)
+    # --- association and power (SPEC 4)
+    comp: bool = True
+    max_users_per_uav: int = 3  # J_K
+    min_link_power: float = 0.1  # p_min, W
+    max_uav_power: float = 12.0  # p_max per UAV, W
+    max_total_power: float = 36.0  # W
+    # --- rates and rewards (SPEC 5, 6)
+    min_user_rate: float = 100.0  # R_min, b/s (0.1 kb/s)
+    alpha: float = 0.8
+    outage_penalty: float = 1.0  # kappa [D11]
+    global_reward: str = "interference"  # [D12] or "team" (sum of local rewards)
+    # --- numerics
+    dtype: str = "float32"
+
+    # derived quantities --------------------------------------------------------------------
+    @property
+    def slots_per_decision(self) -> int:
+        """S = N / K."""
+        return self.slots_per_frame // self.decisions_per_frame
+
+    @property
+    def decisions_per_episode(self) -> int:
+        return self.decisions_per_frame * self.frames_per_episode
+
+    @property
+    def action_dim(self) -> int:
+        """3 acceleration + M association + M power values per UAV."""
+        return 3 + 2 * self.num_users
+
+    @property
+    def reference_rate(self) -> float:
+        """R_ref = B_w/2 * log2(1 + p_max_uav / (B_w sigma^2)), literally as eq. 16."""
+        ch = self.channel
+        return ch.bandwidth / 2.0 * math.log2(1.0 + self.max_uav_power / ch.noise_power)
+
+    # construction ---------------------------------------------------------------------------
+    @classmethod
+    def paper(cls, **overrides: Any) -> ScenarioConfig:
+        """The paper preset: a decision every slot (K = N = 100), one 500-frame episode."""
+        return cls(**{"decisions_per_frame": 100, "frames_per_episode": 500, **overrides})
+
+    @classmethod
+    def from_node(cls, node: Any) -> ScenarioConfig:
+        """Build from an OmegaConf node, a dict or a ScenarioConfig; unknown keys raise."""
+        if isinstance(node, cls):
+            return node.validate()
+        from omegaconf import OmegaConf
+
+        try:
+            merged = OmegaConf.merge(OmegaConf.structured(cls), node)
+        except Exception as err:  # omegaconf's own messages name the key
+            raise ConfigError(f"scenario: {err}") from err
+        cfg = OmegaConf.to_object(merged)
+        cfg.validate()
+        return cfg
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.channel, dict):
+            self.channel = ChannelConfig(**self.channel)
+        self.validate()
+
+    # validation ----------------------------------------------------------------------------
+    def validate(self) -> ScenarioConfig:
+        """Raise one ConfigError naming every bad key and its allowed values."""
+        problems: list[str] = []
+
+        def need(ok: bool, key: str, allowed: str) -> None:
+            if not ok:
+                value = _lookup(self, key)
+                problems.append(f"scenario.{key}={value!r}: allowed {allowed}")
+
+        need(self.num_uavs >= 1, "num_uavs", "an integer >= 1")
+        need(self.num_users >= 1, "num_users", "an integer >= 1")
+        need(self.slots_per_frame >= 1, "slots_per_frame", "an integer >= 1")
+        need(
+            self.decisions_per_frame >= 1 and self.slots_per_frame % self.decisions_per_frame == 0,
+            "decisions_per_frame",
+            f"a divisor of slots_per_frame={self.slots_per_frame}",
+        )
+        need(self.frames_per_episode >= 1, "frames_per_episode", "an integer >= 1")
+        need(self.slot_duration > 0, "slot_duration", "a number > 0 (seconds)")
+        need(self.motion in MOTION_MODELS, "motion", f"one of {list(MOTION_MODELS)}")
+        need(self.max_acceleration_axis >= 0, "max_acceleration_axis", "a number >= 0")
+        need(self.max_velocity_axis > 0, "max_velocity_axis", "a number > 0")
+        need(self.area_radius > 0, "area_radius", "a number > 0")
+        need(self.altitude_min > 0, "altitude_min", "a number > 0 (z = 0 makes the channel singular)")
+        need(
+            self.altitude_min < self.altitude_max,
+            "altitude_max",
+            f"a number > altitude_min={self.altitude_min}",
+        )
+        need(
+            self.user_mobility in USER_MOBILITY_MODELS,
+            "user_mobility",
+            f"one of {list(USER_MOBILITY_MODELS)}",
+        )
+        need(self.user_max_velocity_axis >= 0, "user_max_velocity_axis", "a number >= 0")
+        need(0.0 <= self.gauss_markov_memory <= 1.0, "gauss_markov_memory", "a number in [0, 1]")
+        need(self.gauss_markov_sigma >= 0, "gauss_markov_sigma", "a number >= 0")
+        ch = self.channel
+        need(ch.lambertian_order >= 0, "channel.lambertian_order", "a number >= 0")
+        if ch.half_power_angle_deg is not None:
+            need(
+                0.0 < ch.half_power_angle_deg < 90.0,
+                "channel.half_power_angle_deg",
+                "null or an angle in (0, 90) degrees",
+            )
+        need(ch.pd_area > 0, "channel.pd_area", "a number > 0 (m^2)")
+        need(ch.filter_gain >= 0, "channel.filter_gain", "a number >= 0")
+        need(ch.refractive_index > 0, "channel.refractive_index", "a number > 0")
+        need(
+            0.0 < ch.field_of_view_deg < 90.0,
+            "channel.field_of_view_deg",
+            "an angle in (0, 90) degrees",
+        )
+        need(ch.responsivity > 0, "channel.responsivity", "a number > 0 (A/W)")
+        need(ch.bandwidth > 0, "channel.bandwidth", "a number > 0 (Hz)")
+        need(ch.noise_psd > 0, "channel.noise_psd", "a number > 0 (A^2/Hz)")
+        need(self.max_users_per_uav >= 1, "max_users_per_uav", "an integer >= 1")
+        need(self.min_link_power >= 0, "min_link_power", "a number >= 0 (W)")
+        need(
+            self.max_uav_power > 0 and self.max_uav_power >= self.min_link_power,
+            "max_uav_power",
+            f"a number > 0 and >= min_link_power={self.min_link_power} (W)",
+        )
+        need(self.max_total_power > 0, "max_total_power", "a number > 0 (W)")
+        need(self.min_user_rate >= 0, "min_user_rate", "a number >= 0 (b/s)")
+        need(0.0 <= self.alpha <= 1.0, "alpha", "a number in [0, 1]")
+        need(self.outage_penalty >= 0, "outage_penalty", "a number >= 0")
+        need(self.global_reward in GLOBAL_REWARDS, "global_reward", f"one of {list(GLOBAL_REWARDS)}")
+        need(self.dtype in DTYPES, "dtype", f"one of {list(DTYPES)}")
+        if problems:
+            raise ConfigError("invalid scenario config:\n  " + "\n  ".join(problems))
+        return self
+
+
+def _lookup(obj: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def flatten(cfg: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted-key view of a (nested) dataclass, for logging and run summaries."""
+    out: dict[str, Any] = {}
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        if is_dataclass(value):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out

@@ -1,0 +1,112 @@
+"""Motion of UAVs and ground users, one slot at a time (SPEC 2, docs/model.md "Slots").
+
+All functions are batched over any leading dimensions; the last dimension is the 3-D axis.
+Confinement (a UAV put back on the boundary and losing its outward velocity, a user reflected)
+depends on where the previous slot ended, so there is no closed form over a step's slots: the
+env loops over the S slots that one step covers and calls these per slot.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from uavvlc.config import ScenarioConfig
+
+
+def uav_slot(
+    cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor, acceleration: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Advance UAVs ``[..., F, 3]`` by one slot; return (position, velocity, hit ``[..., F]``)."""
+    dt = cfg.slot_duration
+    vmax = cfg.max_velocity_axis
+    new_velocity = (velocity + acceleration * dt).clamp(-vmax, vmax)
+    new_position = position + (velocity + new_velocity) * (0.5 * dt)
+    return confine_uav(cfg, new_position, new_velocity)
+
+
+def confine_uav(
+    cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Put UAVs outside the cylinder back on its boundary and drop their outward velocity."""
+    position_xy, radial, distance, outside = _outside_disk(cfg, position)
+    z, vz = position[..., 2], velocity[..., 2]
+    above, below = z > cfg.altitude_max, z < cfg.altitude_min
+    hit = outside | above | below
+    if not bool(hit.any()):  # the common case: nobody touches a boundary this slot
+        return position, velocity, hit
+    # radial projection onto the circle, and removal of the outward radial speed
+    on_circle = _center(cfg, position) + radial * cfg.area_radius
+    position_xy = torch.where(outside.unsqueeze(-1), on_circle, position_xy)
+    velocity_xy = velocity[..., :2]
+    radial_speed = (velocity_xy * radial).sum(-1, keepdim=True)
+    drop = outside.unsqueeze(-1) & (radial_speed > 0)
+    velocity_xy = torch.where(drop, velocity_xy - radial_speed * radial, velocity_xy)
+
+    z = z.clamp(cfg.altitude_min, cfg.altitude_max)
+    vz = torch.where((above & (vz > 0)) | (below & (vz < 0)), torch.zeros_like(vz), vz)
+
+    position = torch.cat([position_xy, z.unsqueeze(-1)], dim=-1)
+    velocity = torch.cat([velocity_xy, vz.unsqueeze(-1)], dim=-1)
+    return position, velocity, hit
+
+
+def user_slot(cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Advance users ``[..., M, 3]`` by one slot, reflecting those that would leave the disk."""
+    position = position + velocity * cfg.slot_duration
+    position_xy, radial, _, outside = _outside_disk(cfg, position)
+    if not bool(outside.any()):
+        return position, velocity
+    on_circle = _center(cfg, position) + radial * cfg.area_radius
+    position_xy = torch.where(outside.unsqueeze(-1), on_circle, position_xy)
+    velocity_xy = velocity[..., :2]
+    radial_speed = (velocity_xy * radial).sum(-1, keepdim=True)
+    flip = outside.unsqueeze(-1) & (radial_speed > 0)
+    velocity_xy = torch.where(flip, velocity_xy - 2.0 * radial_speed * radial, velocity_xy)
+    position = torch.cat([position_xy, position[..., 2:]], dim=-1)
+    velocity = torch.cat([velocity_xy, velocity[..., 2:]], dim=-1)
+    return position, velocity
+
+
+def redraw_user_velocity(
+    cfg: ScenarioConfig, velocity: torch.Tensor, generator: torch.Generator | None
+) -> torch.Tensor:
+    """The frame-start velocity draw of the user-mobility model [D4]; horizontal, per-axis clipped."""
+    vmax = cfg.user_max_velocity_axis
+    if cfg.user_mobility == "static":
+        return torch.zeros_like(velocity)
+    shape = (*velocity.shape[:-1], 2)
+    if cfg.user_mobility == "random_walk":
+        draw = torch.rand(shape, generator=generator, dtype=velocity.dtype, device=velocity.device)
+        horizontal = (2.0 * draw - 1.0) * vmax
+    else:  # gauss_markov
+        memory = cfg.gauss_markov_memory
+        noise = torch.randn(shape, generator=generator, dtype=velocity.dtype, device=velocity.device)
+        horizontal = memory * velocity[..., :2] + math.sqrt(1.0 - memory**2) * cfg.gauss_markov_sigma * noise
+        horizontal = horizontal.clamp(-vmax, vmax)
+    return torch.cat([horizontal, torch.zeros_like(velocity[..., 2:])], dim=-1)
+
+
+def uniform_in_disk(cfg: ScenarioConfig, shape: tuple[int, ...], generator, dtype, device) -> torch.Tensor:
+    """Points ``[*shape, 2]`` uniform over the disk's area."""
+    u = torch.rand((*shape, 2), generator=generator, dtype=dtype, device=device)
+    radius = cfg.area_radius * u[..., 0].sqrt()
+    angle = 2.0 * math.pi * u[..., 1]
+    x = cfg.area_center_x + radius * torch.cos(angle)
+    y = cfg.area_center_y + radius * torch.sin(angle)
+    return torch.stack([x, y], dim=-1)
+
+
+def _center(cfg: ScenarioConfig, like: torch.Tensor) -> torch.Tensor:
+    return like.new_tensor([cfg.area_center_x, cfg.area_center_y])
+
+
+def _outside_disk(cfg: ScenarioConfig, position: torch.Tensor):
+    """Horizontal part, outward unit vector, distance to the centre, and outside-mask."""
+    position_xy = position[..., :2]
+    offset = position_xy - _center(cfg, position)
+    distance = offset.norm(dim=-1, keepdim=True)
+    radial = offset / distance.clamp_min(torch.finfo(position.dtype).tiny)
+    outside = distance.squeeze(-1) > cfg.area_radius
+    return position_xy, radial, distance, outside
