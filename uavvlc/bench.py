@@ -45,6 +45,18 @@ def time_rollout(cfg: ScenarioConfig, batch: int, seconds: float, device: str) -
         steps = min(4096, max(steps * 2, int(steps * seconds / max(elapsed, 1e-6))))
 
 
+def time_step(cfg: ScenarioConfig, batch: int, seconds: float, device: str) -> float:
+    """Seconds per ``env.step`` on one tensordict, without a rollout's bookkeeping and stacking."""
+    env = UavVlcEnv(cfg, batch_size=batch, device=device, seed=0)
+    td = env.rand_action(env.reset())
+    env.step(td)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        env.step(td)
+        steps += 1
+    return (time.perf_counter() - start) / steps
+
+
 def time_reference(reference, cfg: ScenarioConfig, seconds: float) -> float:
     """Seconds per scenario-step of the scalar reference, on random states and actions."""
     env = UavVlcEnv(cfg, batch_size=1, seed=0)
@@ -72,9 +84,10 @@ def bench_env(args: argparse.Namespace) -> None:
     )
     if reference is None:
         print("# scalar reference not found (run from a source checkout): no ratio column")
-    header = "| F | M | B | decisions/s | env-slots/s | ns per link-slot | reference slots/s | ratio |"
-    print(header)
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "| F | M | B | decisions/s | env-slots/s | ns per link-slot | step-only slots/s | reference slots/s | ratio |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
     for num_uavs, num_users in args.sizes:
         cfg = ScenarioConfig(
             num_uavs=num_uavs,
@@ -87,13 +100,14 @@ def bench_env(args: argparse.Namespace) -> None:
         reference_slots = cfg.slots_per_decision / reference_step if reference_step else None
         for batch in args.batches:
             step, _ = time_rollout(cfg, batch, args.seconds, args.device)
+            step_only = batch * cfg.slots_per_decision / time_step(cfg, batch, args.seconds / 2, args.device)
             decisions = batch / step
             slots = decisions * cfg.slots_per_decision
             per_link = step / (batch * num_uavs * num_users * cfg.slots_per_decision) * 1e9
             ref_col = f"{reference_slots:,.0f}" if reference_slots else "-"
-            ratio = f"{slots / reference_slots:,.0f}x" if reference_slots else "-"
+            ratio = _ratio(slots / reference_slots) if reference_slots else "-"
             print(
-                f"| {num_uavs} | {num_users} | {batch} | {decisions:,.0f} | {slots:,.0f} | {per_link:.1f} | "
+                f"| {num_uavs} | {num_users} | {batch} | {decisions:,.0f} | {slots:,.0f} | {per_link:.1f} | {step_only:,.0f} | "
                 f"{ref_col} | {ratio} |",
                 flush=True,
             )
@@ -115,6 +129,10 @@ def main(argv: list[str] | None = None) -> None:
         torch.set_num_threads(args.threads)
     if args.what == "env":
         bench_env(args)
+
+
+def _ratio(value: float) -> str:
+    return f"{value:.2f}x" if value < 10 else f"{value:,.0f}x"
 
 
 def _size(text: str) -> tuple[int, int]:

@@ -44,7 +44,7 @@ def allocate_power(cfg: ScenarioConfig, power_action: torch.Tensor, association:
     """Link powers (W) ``[..., F, M]``: the raw map with the floor, then per-UAV and total budgets."""
     p_max = cfg.max_uav_power
     power = (p_max * (power_action + 1.0) * 0.5).clamp(cfg.min_link_power, p_max)
-    power = torch.where(association, power, torch.zeros_like(power))
+    power = power * association
     return apply_power_budgets(cfg, power)
 
 

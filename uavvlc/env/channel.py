@@ -22,12 +22,13 @@ def lambertian_gain(channel: ChannelConfig, cos_angle, distance_sq):
 
 def channel_gain(channel: ChannelConfig, uav_position: torch.Tensor, user_position: torch.Tensor) -> torch.Tensor:
     """Gains ``[..., F, M]`` from UAVs ``[..., F, 3]`` to users ``[..., M, 3]``; 0 outside the FoV."""
-    offset = uav_position.unsqueeze(-2) - user_position.unsqueeze(-3)  # [..., F, M, 3]
-    distance_sq = (offset * offset).sum(-1)
-    cos_angle = offset[..., 2] * distance_sq.rsqrt()
+    # per axis rather than one [..., F, M, 3] offset: reducing a size-3 last axis is slow on CPU
+    dx, dy, dz = (uav_position[..., axis].unsqueeze(-1) - user_position[..., axis].unsqueeze(-2) for axis in range(3))
+    distance_sq = dx * dx + dy * dy + dz * dz
+    cos_angle = dz * distance_sq.rsqrt()
     gain = lambertian_gain(channel, cos_angle, distance_sq)
     in_view = cos_angle >= math.cos(math.radians(channel.field_of_view_deg))
-    return torch.where(in_view, gain, torch.zeros_like(gain))
+    return gain * in_view
 
 
 def gain_straight_down(channel: ChannelConfig, altitude: float) -> float:

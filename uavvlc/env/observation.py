@@ -41,9 +41,9 @@ class ObservationMap:
 
     def gain_features(self, gain: torch.Tensor) -> torch.Tensor:
         in_view = gain > 0
-        log_gain = torch.log(torch.where(in_view, gain, torch.ones_like(gain)))
+        log_gain = torch.log(gain.clamp_min(torch.finfo(gain.dtype).tiny))
         scaled = GAIN_LOW + (GAIN_HIGH - GAIN_LOW) * (log_gain - self.log_gain_low) / self.log_gain_span
-        return torch.where(in_view, scaled.clamp(GAIN_LOW, GAIN_HIGH), torch.full_like(gain, OUT_OF_VIEW))
+        return torch.where(in_view, scaled.clamp(GAIN_LOW, GAIN_HIGH), OUT_OF_VIEW)
 
     def __call__(
         self,
@@ -57,37 +57,23 @@ class ObservationMap:
         phase: torch.Tensor,  # [B, 1] int64: step index within the frame
     ) -> torch.Tensor:
         cfg = self.cfg
-        batch, num_uavs = uav_position.shape[:2]
-        dtype = uav_position.dtype
-        uav_block = torch.cat(
-            [
-                self.position_features(uav_position).flatten(1),
-                (uav_velocity / cfg.max_velocity_axis).flatten(1),
-            ],
-            dim=-1,
-        )
-        user_block = torch.cat(
-            [
-                self.position_features(user_position)[..., :2].flatten(1),
-                (user_velocity[..., :2] * self.user_speed_scale).flatten(1),
-                self.gain_features(gain).flatten(1),
-            ],
-            dim=-1,
-        )
-        phase_block = torch.cat(
-            [phase.to(dtype) / cfg.decisions_per_frame, (phase == 0).to(dtype)],
-            dim=-1,
-        )
-        own_index = torch.eye(num_uavs, dtype=dtype, device=uav_position.device).expand(batch, -1, -1)
-        own_interference = torch.cat(
-            [
-                interference_level(cfg, interference_intra) / self.interference_scale,
-                interference_level(cfg, interference_inter) / self.interference_scale,
-            ],
-            dim=-1,
-        )
-        per_uav = lambda block: block.unsqueeze(1).expand(-1, num_uavs, -1)  # noqa: E731
-        return torch.cat(
-            [per_uav(uav_block), own_index, per_uav(user_block), own_interference, per_uav(phase_block)],
-            dim=-1,
-        )
+        (batch, F), M = uav_position.shape[:2], cfg.num_users
+        out = uav_position.new_empty((batch, F, observation_dim(cfg)))
+        # blocks in the order of docs/model.md; the shared ones broadcast over the UAV axis
+        blocks = [
+            (3 * F, self.position_features(uav_position).flatten(1).unsqueeze(1)),
+            (3 * F, (uav_velocity / cfg.max_velocity_axis).flatten(1).unsqueeze(1)),
+            (F, torch.eye(F, dtype=out.dtype, device=out.device)),
+            (2 * M, self.position_features(user_position)[..., :2].flatten(1).unsqueeze(1)),
+            (2 * M, (user_velocity[..., :2] * self.user_speed_scale).flatten(1).unsqueeze(1)),
+            (F * M, self.gain_features(gain).flatten(1).unsqueeze(1)),
+            (M, interference_level(cfg, interference_intra) / self.interference_scale),
+            (M, interference_level(cfg, interference_inter) / self.interference_scale),
+            (1, (phase / cfg.decisions_per_frame).unsqueeze(1)),
+            (1, (phase == 0).unsqueeze(1)),
+        ]
+        start = 0
+        for width, block in blocks:
+            out[..., start : start + width] = block
+            start += width
+        return out

@@ -42,13 +42,13 @@ def link_state(cfg: ScenarioConfig, gain: torch.Tensor, association: torch.Tenso
     interference_intra = mu_sq * gain_sq * heard
     # inter-cell: every UAV that does not serve m, at its whole power, over m's channel to it
     uav_power = power.sum(-1, keepdim=True)  # [..., F, 1]
-    leak = torch.where(association, torch.zeros_like(gain_sq), gain_sq * uav_power)
+    leak = gain_sq * uav_power * ~association
     interference_inter = mu_sq * (leak.sum(-2, keepdim=True) - leak).clamp_min(0.0)
     disturbance = interference_intra + ch.noise_power
     if ch.inter_cell_interference:
         disturbance = disturbance + interference_inter
     sinr = mu_sq * power * gain_sq / disturbance
-    link_rate = torch.where(association, 0.5 * ch.bandwidth * torch.log2(1.0 + sinr), torch.zeros_like(sinr))
+    link_rate = (0.5 * ch.bandwidth) * torch.log2(1.0 + sinr) * association
     return LinkState(interference_intra, interference_inter, sinr, link_rate)
 
 
@@ -79,8 +79,7 @@ def local_reward(
 def interference_penalty(cfg: ScenarioConfig, links: LinkState, association: torch.Tensor) -> torch.Tensor:
     """[D12] -(1/M) sum over served links of log2(1 + (I_intra + I_inter) / (B_w sigma^2)), ``[...]``."""
     per_link = interference_level(cfg, links.interference_intra + links.interference_inter)
-    per_link = torch.where(association, per_link, torch.zeros_like(per_link))
-    return -per_link.sum((-2, -1)) / cfg.num_users
+    return -(per_link * association).sum((-2, -1)) / cfg.num_users
 
 
 def interference_level(cfg: ScenarioConfig, interference):
