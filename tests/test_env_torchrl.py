@@ -98,7 +98,7 @@ def test_partial_reset_only_touches_masked_scenarios():
     td = env.rollout(3)[..., -1]["next"].clone()
     td.set("_reset", torch.tensor([[True], [False], [True], [False]]))
     before = td["state"].clone()
-    after = env.reset(td.clone())
+    after = env.reset(td.clone(), set_state=False)
     for key in before.keys():
         assert torch.equal(after["state", key][[1, 3]], before[key][[1, 3]]), key
     assert not torch.equal(after["state", "uav_position"][[0, 2]], before["uav_position"][[0, 2]])

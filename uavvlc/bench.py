@@ -107,7 +107,8 @@ def bench_env(args: argparse.Namespace) -> None:
             ref_col = f"{reference_slots:,.0f}" if reference_slots else "-"
             ratio = _ratio(slots / reference_slots) if reference_slots else "-"
             print(
-                f"| {num_uavs} | {num_users} | {batch} | {decisions:,.0f} | {slots:,.0f} | {per_link:.1f} | {step_only:,.0f} | "
+                f"| {num_uavs} | {num_users} | {batch} | {decisions:,.0f} | {slots:,.0f} | {per_link:.1f} | "
+                f"{step_only:,.0f} | "
                 f"{ref_col} | {ratio} |",
                 flush=True,
             )

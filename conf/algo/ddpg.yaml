@@ -1,0 +1,8 @@
+# DDPG: one agent pi(o_1..F) -> a_1..F with one Q(o, a) on the team reward sum_f r_f.
+defaults:
+  - algo_schema
+  - _self_
+name: ddpg
+critic: joint
+twin_global_critic: false
+policy_delay: 1

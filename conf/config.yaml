@@ -1,0 +1,19 @@
+# The run: python -m uavvlc.train [algo=modified|maddpg|dec_maddpg|ddpg] [train=quick|paper] [key=value ...]
+defaults:
+  - run_schema
+  - scenario: default
+  - algo: modified
+  - train: quick
+  - logger: csv
+  - _self_
+
+seed: 0
+resume: null
+progress: true
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}

@@ -1,0 +1,58 @@
+"""Per-frame metrics of SPEC 9 from collected or evaluated data, and the run's CSV table."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from tensordict import TensorDictBase
+
+# env diagnostics logged per frame: name -> (key under "next", scale)
+ENV_METRICS = {
+    "reward": (("agents", "reward"), 1.0),
+    "global_reward": ("global_reward", 1.0),
+    "total_rate_mbps": (("info", "total_rate"), 1e-6),
+    "total_power_w": (("info", "total_power"), 1.0),
+    "outage": (("info", "outage_fraction"), 1.0),
+    "served_users": (("info", "served_users"), 1.0),
+    "comp_users": (("info", "comp_users"), 1.0),
+    "boundary_hits": (("info", "boundary_hits"), 1.0),
+}
+
+
+def env_metrics(data: TensorDictBase, prefix: str = "") -> dict[str, float]:
+    """Means over scenarios and steps of the env's per-step outputs (``data``: ``[B, T]``)."""
+    nxt = data.get("next")
+    return {f"{prefix}{name}": nxt.get(key).float().mean().item() * scale for name, (key, scale) in ENV_METRICS.items()}
+
+
+class CsvTable:
+    """One row per logged frame; columns grow as new metrics appear (the file is rewritten then)."""
+
+    def __init__(self, path: Path, rows: list[dict] | None = None):
+        self.path = Path(path)
+        self.rows: list[dict] = list(rows or [])
+        self.columns: list[str] = []
+        for row in self.rows:
+            self._extend_columns(row)
+
+    def _extend_columns(self, row: dict) -> bool:
+        new = [key for key in row if key not in self.columns]
+        self.columns.extend(new)
+        return bool(new)
+
+    def append(self, row: dict) -> None:
+        self.rows.append(row)
+        if self._extend_columns(row) or not self.path.exists():
+            self._rewrite()
+        else:
+            with self.path.open("a", newline="") as handle:
+                csv.DictWriter(handle, fieldnames=self.columns).writerow(row)
+
+    def _rewrite(self) -> None:
+        tmp = self.path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=self.columns)
+            writer.writeheader()
+            writer.writerows(self.rows)
+        tmp.replace(self.path)

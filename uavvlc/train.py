@@ -1,0 +1,302 @@
+"""Train the UAVs: ``python -m uavvlc.train [algo=...] [train=quick|paper] [scenario.key=value ...]``.
+
+One Hydra entry point over ``conf/``. The loop reads top to bottom: build the env, the policy,
+the critics, the loss, the collector and the replay buffer, then collect one frame (K decisions
+of every scenario) at a time, update, log, evaluate and checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import AdditiveGaussianModule
+from torchrl.objectives import SoftUpdate
+
+from uavvlc.config import ConfigError, ScenarioConfig
+from uavvlc.env import UavVlcEnv
+from uavvlc.learn import checkpoint
+from uavvlc.learn.config import RunConfig, register_configs, validate_run
+from uavvlc.learn.loss import MultiAgentDDPGLoss
+from uavvlc.learn.metrics import CsvTable, env_metrics
+from uavvlc.learn.models import ACTION, make_actor, make_global_critic, make_local_critic
+
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+# what the losses read from a transition; the rest (diagnostics, state) stays out of the buffer
+BUFFER_KEYS = [
+    ("agents", "observation"),
+    ("agents", "action"),
+    ("next", "agents", "observation"),
+    ("next", "agents", "reward"),
+    ("next", "global_reward"),
+    ("next", "terminated"),
+]
+
+register_configs()
+
+
+class NonFiniteLoss(RuntimeError):
+    pass
+
+
+def to_run_config(cfg: DictConfig | RunConfig) -> RunConfig:
+    run = cfg if isinstance(cfg, RunConfig) else OmegaConf.to_object(cfg)
+    run.scenario = ScenarioConfig.from_node(run.scenario)
+    return validate_run(run)
+
+
+def evaluate(actor, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
+    """The deterministic policy (no exploration) on held-out scenarios, from a fixed seed."""
+    env.set_seed(seed)
+    steps = frames * env.cfg.decisions_per_frame
+    generator_state = torch.get_rng_state()
+    torch.manual_seed(seed)  # random_policy draws from torch's generator: keep it off the training stream
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        data = env.rollout(steps, None if random_policy else actor, break_when_any_done=False)
+    torch.set_rng_state(generator_state)
+    return env_metrics(data)
+
+
+def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
+    run = to_run_config(cfg)
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario, algo, hp = run.scenario, run.algo, run.train
+    if hp.threads:
+        torch.set_num_threads(hp.threads)
+    torch.manual_seed(run.seed)
+    decisions_per_frame = hp.num_envs * scenario.decisions_per_frame  # one collector batch = one frame
+    total_frames = max(1, hp.total_decisions // decisions_per_frame)
+    updates_per_frame = hp.updates_per_decision * decisions_per_frame
+
+    # --- env, networks, loss ------------------------------------------------------------------
+    env = UavVlcEnv(scenario, batch_size=hp.num_envs, device=hp.device, seed=run.seed)
+    eval_env = UavVlcEnv(scenario, batch_size=hp.eval_envs, device=hp.device, seed=hp.eval_seed)
+    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
+    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
+    global_critics = (
+        [make_global_critic(env, hp.global_critic_hidden) for _ in range(2)] if algo.twin_global_critic else None
+    )
+    loss = MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
+    target_updater = SoftUpdate(loss, tau=hp.tau)
+    actor_params = list(loss.actor_network_params.values(True, True))
+    critic_params = [p for name, p in loss.named_parameters() if not name.startswith("actor_network_params")]
+    actor_optim = torch.optim.Adam(actor_params, lr=hp.lr_actor)
+    critic_optim = torch.optim.Adam(critic_params, lr=hp.lr_critic)  # one step for all critics
+
+    # --- exploration, collector, buffer -------------------------------------------------------
+    anneal_frames = max(1, int(hp.exploration_anneal_fraction * total_frames))
+    noise = AdditiveGaussianModule(
+        spec=env.full_action_spec_unbatched,
+        sigma_init=float(hp.exploration_sigma_init),
+        sigma_end=float(hp.exploration_sigma_end),
+        annealing_num_steps=anneal_frames,
+        action_key=ACTION,
+    )
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(hp.buffer_size), batch_size=hp.batch_size)
+
+    state = {"frame": 0, "updates": 0, "decisions": 0}
+    table = CsvTable(out / "metrics.csv")
+    if run.resume:
+        saved = checkpoint.load(run.resume)
+        loss.load_state_dict(saved["loss"])
+        actor_optim.load_state_dict(saved["actor_optim"])
+        critic_optim.load_state_dict(saved["critic_optim"])
+        buffer.load_state_dict(saved["buffer"])
+        noise.load_state_dict(saved["noise"])
+        state = saved["state"]
+        table = CsvTable(out / "metrics.csv", saved["rows"])
+        table._rewrite()
+    remaining_frames = total_frames - state["frame"]
+    collector = Collector(
+        env,
+        TensorDictSequential(actor, noise),
+        frames_per_batch=decisions_per_frame,
+        total_frames=max(1, remaining_frames) * decisions_per_frame,
+        init_random_frames=max(0, hp.init_random_decisions - state["decisions"]),
+        auto_register_policy_transforms=False,
+    )
+    if run.resume:  # continue exactly where the checkpoint was taken
+        collector._carrier.update(saved["carrier"])
+        env.rng.set_state(saved["env_rng"])
+        torch.set_rng_state(saved["torch_rng"])
+
+    def save(name: str) -> Path:
+        return checkpoint.save_atomic(
+            {
+                "loss": loss.state_dict(),
+                "actor_optim": actor_optim.state_dict(),
+                "critic_optim": critic_optim.state_dict(),
+                "buffer": buffer.state_dict(),
+                "noise": noise.state_dict(),
+                "state": dict(state),
+                "rows": table.rows,
+                "carrier": collector._carrier.clone(),
+                "env_rng": env.rng.get_state(),
+                "torch_rng": torch.get_rng_state(),
+                "config": OmegaConf.to_container(OmegaConf.structured(run)),
+            },
+            out / "checkpoints" / name,
+        )
+
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signal.Signals(signum).name
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    random_reference = evaluate(actor, eval_env, hp.eval_frames, hp.eval_seed, random_policy=True)
+    progress = _progress(run, remaining_frames)
+    start = time.perf_counter()
+    update_time = 0.0
+    owed_updates = 0.0
+    try:
+        # --- the loop: one frame of every scenario per iteration ------------------------------
+        for data in collector if remaining_frames > 0 else []:
+            buffer.extend(data.select(*BUFFER_KEYS).reshape(-1))
+            state["decisions"] += data.numel()
+            state["frame"] += 1
+            losses: dict[str, float] = {}
+            if state["decisions"] >= hp.init_random_decisions and len(buffer) >= hp.batch_size:
+                owed_updates += updates_per_frame
+                tic = time.perf_counter()
+                while owed_updates >= 1.0:
+                    owed_updates -= 1.0
+                    losses = update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state, save)
+                update_time += time.perf_counter() - tic
+            noise.sigma.fill_(_sigma(hp, state["frame"], anneal_frames))
+            collector.update_policy_weights_()
+
+            row = {"frame": state["frame"], "decisions": state["decisions"], "updates": state["updates"]}
+            row |= env_metrics(data, "train/") | {f"train/{k}": v for k, v in losses.items()}
+            elapsed = time.perf_counter() - start
+            row |= {"decisions_per_s": state["decisions"] / elapsed, "updates_per_s": state["updates"] / elapsed}
+            row["exploration_sigma"] = float(noise.sigma)
+            if state["frame"] % hp.eval_every_frames == 0 or state["frame"] == total_frames:
+                row |= {f"eval/{k}": v for k, v in evaluate(actor, eval_env, hp.eval_frames, hp.eval_seed).items()}
+            table.append(row)
+            progress.update(row)
+            if state["frame"] % hp.checkpoint_every_frames == 0:
+                save("last.pt")
+            if stop["signal"]:
+                path = save("last.pt")
+                print(f"\n{stop['signal']} received: checkpoint written to {path}; resume with resume={path}")
+                break
+        final = save("final.pt") if not stop["signal"] else out / "checkpoints" / "last.pt"
+    finally:
+        collector.shutdown()
+        progress.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    summary = _summary(table.rows, random_reference, final, update_time, start, scenario)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state, save) -> dict[str, float]:
+    """One critic update; every ``policy_delay`` updates also the actors and the target networks."""
+    batch = buffer.sample()
+    critic_terms = loss.critic_loss(batch)
+    critic_loss = sum(v for k, v in critic_terms.items() if k.startswith("loss_"))
+    _check_finite(critic_terms, save)
+    critic_optim.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    critic_optim.step()
+    state["updates"] += 1
+    metrics = {k: v.item() for k, v in critic_terms.items()}
+    if state["updates"] % algo.policy_delay == 0:
+        actor_terms = loss.actor_loss(batch)
+        _check_finite(actor_terms, save)
+        actor_optim.zero_grad(set_to_none=True)
+        actor_terms["loss_actor"].backward()
+        actor_optim.step()
+        target_updater.step()
+        metrics |= {k: v.item() for k, v in actor_terms.items()}
+    return metrics
+
+
+def _check_finite(terms, save) -> None:
+    for key, value in terms.items():
+        if key.startswith("loss_") and not torch.isfinite(value).all():
+            path = save("last_good.pt")  # the parameters are still those before this update
+            raise NonFiniteLoss(f"{key} is {value.item()}: stopped; last good state in {path}")
+
+
+def _sigma(hp, frame: int, anneal_frames: int) -> float:
+    progress = min(1.0, frame / anneal_frames)
+    return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * progress
+
+
+def _summary(rows, random_reference, final, update_time, start, scenario) -> dict:
+    window = max(1, len(rows) // 10)
+    first = [r["train/reward"] for r in rows[:window]]
+    last = [r["train/reward"] for r in rows[-window:]]
+    evals = [r for r in rows if "eval/reward" in r]
+    elapsed = time.perf_counter() - start
+    last_row = rows[-1] if rows else {}
+    return {
+        "frames": len(rows),
+        "decisions": last_row.get("decisions", 0),
+        "updates": last_row.get("updates", 0),
+        "first_frames_reward": sum(first) / len(first) if first else None,
+        "last_frames_reward": sum(last) / len(last) if last else None,
+        "random_policy_eval_reward": random_reference["reward"],
+        "final_eval": {k[5:]: v for k, v in evals[-1].items() if k.startswith("eval/")} if evals else None,
+        "random_policy_eval": random_reference,
+        "elapsed_s": elapsed,
+        "update_time_s": update_time,
+        "checkpoint": str(final),
+        "decisions_per_frame_per_scenario": scenario.decisions_per_frame,
+    }
+
+
+class _progress:
+    """A tqdm bar with reward, rate and power (plain lines when progress=false)."""
+
+    def __init__(self, run: RunConfig, frames: int):
+        self.bar = None
+        if run.progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=frames, unit="frame", dynamic_ncols=True)
+
+    def update(self, row: dict) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix(
+                reward=f"{row['train/reward']:.3f}",
+                rate=f"{row['train/total_rate_mbps']:.1f}Mb/s",
+                power=f"{row['train/total_power_w']:.1f}W",
+            )
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+@hydra.main(version_base=None, config_path=CONF_DIR, config_name="config")
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        summary = train(cfg, HydraConfig.get().runtime.output_dir)
+    except ConfigError as err:
+        raise SystemExit(str(err)) from None
+    print(
+        f"reward: first frames {summary['first_frames_reward']:.4f} -> last frames "
+        f"{summary['last_frames_reward']:.4f}; random policy {summary['random_policy_eval_reward']:.4f}; "
+        f"final eval {summary['final_eval']['reward'] if summary['final_eval'] else float('nan'):.4f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
