@@ -54,6 +54,38 @@ def to_run_config(cfg: DictConfig | RunConfig) -> RunConfig:
     return validate_run(run)
 
 
+def make_dashboard(run: RunConfig, out: Path):
+    """A TorchRL logger for wandb (offline unless logger.wandb_mode says otherwise) or tensorboard."""
+    backend = run.logger.backend
+    if backend == "csv":
+        return None
+    from torchrl.record.loggers import get_logger
+
+    name = out.name
+    if backend == "wandb":
+        return get_logger(
+            "wandb",
+            logger_name=str(out),
+            experiment_name=name,
+            wandb_kwargs={
+                "project": run.logger.project,
+                "mode": run.logger.wandb_mode,
+                "config": OmegaConf.to_container(OmegaConf.structured(run)),
+            },
+        )
+    return get_logger("tensorboard", logger_name=str(out / "tensorboard"), experiment_name=name)
+
+
+def build_loss(env: UavVlcEnv, algo, hp) -> MultiAgentDDPGLoss:
+    """The algorithm's actor and critics, wrapped in the one loss module."""
+    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
+    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
+    global_critics = (
+        [make_global_critic(env, hp.global_critic_hidden) for _ in range(2)] if algo.twin_global_critic else None
+    )
+    return MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
+
+
 def evaluate(actor, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
     """The deterministic policy (no exploration) on held-out scenarios, from a fixed seed."""
     env.set_seed(seed)
@@ -66,8 +98,13 @@ def evaluate(actor, env: UavVlcEnv, frames: int, seed: int, random_policy: bool 
     return env_metrics(data)
 
 
-def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
+def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames: int | None = None) -> dict:
+    """Run one training job into ``output_dir``; returns its summary (also written as summary.json).
+
+    ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
+    """
     run = to_run_config(cfg)
+    _check_logger_available(run.logger.backend)
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario, algo, hp = run.scenario, run.algo, run.train
@@ -81,12 +118,8 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
     # --- env, networks, loss ------------------------------------------------------------------
     env = UavVlcEnv(scenario, batch_size=hp.num_envs, device=hp.device, seed=run.seed)
     eval_env = UavVlcEnv(scenario, batch_size=hp.eval_envs, device=hp.device, seed=hp.eval_seed)
-    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
-    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
-    global_critics = (
-        [make_global_critic(env, hp.global_critic_hidden) for _ in range(2)] if algo.twin_global_critic else None
-    )
-    loss = MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
+    loss = build_loss(env, algo, hp)
+    actor = loss.actor_network
     target_updater = SoftUpdate(loss, tau=hp.tau)
     actor_params = list(loss.actor_network_params.values(True, True))
     critic_params = [p for name, p in loss.named_parameters() if not name.startswith("actor_network_params")]
@@ -104,8 +137,9 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
     )
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(hp.buffer_size), batch_size=hp.batch_size)
 
-    state = {"frame": 0, "updates": 0, "decisions": 0}
-    table = CsvTable(out / "metrics.csv")
+    state = {"frame": 0, "updates": 0, "decisions": 0, "owed_updates": 0.0}
+    table = CsvTable(out / "metrics.csv")  # always; wandb / tensorboard in addition
+    dashboard = make_dashboard(run, out)
     if run.resume:
         saved = checkpoint.load(run.resume)
         loss.load_state_dict(saved["loss"])
@@ -158,7 +192,6 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
     progress = _progress(run, remaining_frames)
     start = time.perf_counter()
     update_time = 0.0
-    owed_updates = 0.0
     try:
         # --- the loop: one frame of every scenario per iteration ------------------------------
         for data in collector if remaining_frames > 0 else []:
@@ -167,10 +200,10 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
             state["frame"] += 1
             losses: dict[str, float] = {}
             if state["decisions"] >= hp.init_random_decisions and len(buffer) >= hp.batch_size:
-                owed_updates += updates_per_frame
+                state["owed_updates"] += updates_per_frame
                 tic = time.perf_counter()
-                while owed_updates >= 1.0:
-                    owed_updates -= 1.0
+                while state["owed_updates"] >= 1.0:
+                    state["owed_updates"] -= 1.0
                     losses = update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state, save)
                 update_time += time.perf_counter() - tic
             noise.sigma.fill_(_sigma(hp, state["frame"], anneal_frames))
@@ -184,9 +217,13 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
             if state["frame"] % hp.eval_every_frames == 0 or state["frame"] == total_frames:
                 row |= {f"eval/{k}": v for k, v in evaluate(actor, eval_env, hp.eval_frames, hp.eval_seed).items()}
             table.append(row)
+            if dashboard is not None:
+                dashboard.log_metrics({k: v for k, v in row.items() if k != "frame"}, step=state["frame"])
             progress.update(row)
             if state["frame"] % hp.checkpoint_every_frames == 0:
                 save("last.pt")
+            if stop_after_frames is not None and state["frame"] >= stop_after_frames:
+                stop["signal"] = "stop_after_frames"
             if stop["signal"]:
                 path = save("last.pt")
                 print(f"\n{stop['signal']} received: checkpoint written to {path}; resume with resume={path}")
@@ -194,6 +231,8 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path) -> dict:
         final = save("final.pt") if not stop["signal"] else out / "checkpoints" / "last.pt"
     finally:
         collector.shutdown()
+        if dashboard is not None and run.logger.backend == "wandb":
+            dashboard.experiment.finish()
         progress.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
@@ -222,6 +261,14 @@ def update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state,
         target_updater.step()
         metrics |= {k: v.item() for k, v in actor_terms.items()}
     return metrics
+
+
+def _check_logger_available(backend: str) -> None:
+    import importlib.util
+
+    package = {"wandb": "wandb", "tensorboard": "tensorboard"}.get(backend)
+    if package and importlib.util.find_spec(package) is None:
+        raise ConfigError(f"logger={backend} needs the {package} package: pip install {package}")
 
 
 def _check_finite(terms, save) -> None:

@@ -38,8 +38,7 @@ class TrainConfig:
     """Hyperparameters and budget; ``train=paper`` is SPEC 8's."""
 
     total_decisions: int = 20_000  # env steps summed over the B scenarios
-    num_envs: int = 8  # B scenarios collected side by side
-    decisions_per_batch: int = 80  # collected between two rounds of updates
+    num_envs: int = 8  # B scenarios collected side by side; one collector batch is one frame of each
     init_random_decisions: int = 800  # uniform random actions first, to seed the buffer
     updates_per_decision: float = 0.25  # paper: 1
     batch_size: int = 64
@@ -106,7 +105,7 @@ def validate_run(run: RunConfig) -> RunConfig:
     need(algo.policy_delay >= 1, "algo.policy_delay", algo.policy_delay, "an integer >= 1")
     need(algo.target_noise >= 0, "algo.target_noise", algo.target_noise, "a number >= 0")
     need(algo.target_noise_clip >= 0, "algo.target_noise_clip", algo.target_noise_clip, "a number >= 0")
-    for key in ("total_decisions", "num_envs", "decisions_per_batch", "batch_size", "buffer_size"):
+    for key in ("total_decisions", "num_envs", "batch_size", "buffer_size"):
         need(getattr(train, key) >= 1, f"train.{key}", getattr(train, key), "an integer >= 1")
     need(
         train.init_random_decisions >= 0, "train.init_random_decisions", train.init_random_decisions, "an integer >= 0"

@@ -103,39 +103,47 @@ class MultiAgentDDPGLoss(LossModule):
         return torch.diagonal(q, dim1=0, dim2=2).permute(0, 2, 1)  # [n, 1, F] -> [n, F, 1]
 
     # -- losses ---------------------------------------------------------------------------------
+    @torch.no_grad()
+    def critic_targets(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """TD(0) targets ``[n, F, 1]``: DDPG for the local critic, TD3 for the global twins."""
+        next_obs = batch.get(("next", *OBS))
+        next_action = self._actor(next_obs, self.target_actor_network_params)
+        local_reward = self._local_reward(batch)
+        local_next = self._local_q(next_obs, next_action, self.target_local_critic_params)
+        targets = {
+            "local": td0_return_estimate(self.gamma, local_next, local_reward, self._terminated(batch, local_reward))
+        }
+        if self.has_global:
+            noise = (torch.randn_like(next_action) * self.algo.target_noise).clamp(
+                -self.algo.target_noise_clip, self.algo.target_noise_clip
+            )
+            smoothed = (next_action + noise).clamp(-1.0, 1.0)
+            global_next = self._global_q(next_obs, smoothed, self.target_global_critic_params).min(0).values
+            global_reward = batch.get(GLOBAL_REWARD).unsqueeze(-2).expand_as(global_next)
+            targets["global"] = td0_return_estimate(
+                self.gamma, global_next, global_reward, self._terminated(batch, global_next)
+            )
+        return targets
+
     def critic_loss(self, batch: TensorDictBase) -> TensorDict:
         obs, action = batch.get(OBS), batch.get(ACTION)
-        next_obs = batch.get(("next", *OBS))
-        out = {}
-        with torch.no_grad():
-            next_action = self._actor(next_obs, self.target_actor_network_params)
-            local_reward = self._local_reward(batch)
-            local_next = self._local_q(next_obs, next_action, self.target_local_critic_params)
-            local_target = td0_return_estimate(
-                self.gamma, local_next, local_reward, self._terminated(batch, local_reward)
-            )
+        targets = self.critic_targets(batch)
         local_pred = self._local_q(obs, action, self.local_critic_params)
-        out["loss_local_critic"] = (local_pred - local_target).pow(2).mean()
-        out["local_q"] = local_pred.detach().mean()
+        out = {
+            "loss_local_critic": (local_pred - targets["local"]).pow(2).mean(),
+            "local_q": local_pred.detach().mean(),
+        }
         if self.has_global:
-            with torch.no_grad():
-                noise = (torch.randn_like(next_action) * self.algo.target_noise).clamp(
-                    -self.algo.target_noise_clip, self.algo.target_noise_clip
-                )
-                smoothed = (next_action + noise).clamp(-1.0, 1.0)
-                global_next = self._global_q(next_obs, smoothed, self.target_global_critic_params).min(0).values
-                global_reward = batch.get(GLOBAL_REWARD).unsqueeze(-2).expand_as(global_next)
-                global_target = td0_return_estimate(
-                    self.gamma, global_next, global_reward, self._terminated(batch, global_next)
-                )
             global_pred = self._global_q(obs, action, self.global_critic_params)  # [2, n, F, 1]
             # each twin regresses on the same target; their values are repeated per agent, so the
             # mean over agents equals the per-sample squared error
-            out["loss_global_critic"] = (global_pred - global_target.unsqueeze(0)).pow(2).mean(dim=(1, 2, 3)).sum()
+            error = (global_pred - targets["global"].unsqueeze(0)).pow(2)
+            out["loss_global_critic"] = error.mean(dim=(1, 2, 3)).sum()
             out["global_q"] = global_pred.detach()[0].mean()
         return TensorDict(out, batch_size=[])
 
-    def actor_loss(self, batch: TensorDictBase) -> TensorDict:
+    def actor_objective(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Per-agent values ``[n, F, 1]`` that agent f's actor ascends, by critic."""
         obs, batch_action = batch.get(OBS), batch.get(ACTION)
         policy_action = self._actor(obs, self.actor_network_params)
         local_params = self.local_critic_params.detach()
@@ -143,20 +151,20 @@ class MultiAgentDDPGLoss(LossModule):
             # Q_f(o, a_-f, pi_f(o_f)): one substituted joint action per agent, one batched call
             rows = self._substituted(policy_action, batch_action)
             obs_rows = obs.unsqueeze(0).expand(rows.shape[0], *obs.shape)
-            local_value = self._own_rows(self._local_q(obs_rows, rows, local_params))
+            terms = {"local": self._own_rows(self._local_q(obs_rows, rows, local_params))}
         else:  # decentralized Q_f(o_f, pi_f(o_f)), or ddpg's single agent Q(o, pi(o))
-            local_value = self._local_q(obs, policy_action, local_params)
-        objective = local_value
-        out = {}
+            terms = {"local": self._local_q(obs, policy_action, local_params)}
         if self.has_global:
             rows = self._substituted(policy_action, batch_action)
             obs_rows = obs.unsqueeze(0).expand(rows.shape[0], *obs.shape)
             twin_values = self._global_q(obs_rows, rows, self.global_critic_params.detach())
-            global_value = self._own_rows(twin_values[0])  # Q_G1, as TD3 does
-            objective = objective + global_value
-            out["actor_global_q"] = global_value.detach().mean()
-        out["loss_actor"] = -objective.mean()
-        out["actor_local_q"] = local_value.detach().mean()
+            terms["global"] = self._own_rows(twin_values[0])  # Q_G1, as TD3 does
+        return terms
+
+    def actor_loss(self, batch: TensorDictBase) -> TensorDict:
+        terms = self.actor_objective(batch)
+        out = {"loss_actor": -sum(terms.values()).mean()}
+        out |= {f"actor_{name}_q": value.detach().mean() for name, value in terms.items()}
         return TensorDict(out, batch_size=[])
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
