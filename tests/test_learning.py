@@ -149,7 +149,9 @@ def test_policy_delay_actors_and_targets_change_only_every_d_updates():
         actor_changed = not torch.equal(actor_weight(loss), actor_before)
         target_changed = any(
             not torch.equal(a, b)
-            for a, b in zip(loss.target_local_critic_params.values(True, True), target_before.values(True, True))
+            for a, b in zip(
+                loss.target_local_critic_params.values(True, True), target_before.values(True, True), strict=True
+            )
         )
         assert not torch.equal(critic_params[0], critic_before)  # critics change every update
         assert actor_changed == (step % 2 == 0) and target_changed == (step % 2 == 0), step

@@ -86,6 +86,17 @@ def build_loss(env: UavVlcEnv, algo, hp) -> MultiAgentDDPGLoss:
     return MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
 
 
+def make_optimizers(loss: MultiAgentDDPGLoss, hp) -> tuple[torch.optim.Optimizer, torch.optim.Optimizer]:
+    """Adam for the actors and one Adam for all critics (one backward, one step), fused kernels."""
+    actor_params = list(loss.actor_network_params.values(True, True))
+    critic_params = [p for name, p in loss.named_parameters() if not name.startswith("actor_network_params")]
+    fused = hp.device.startswith("cuda") or hp.device == "cpu"
+    return (
+        torch.optim.Adam(actor_params, lr=hp.lr_actor, fused=fused),
+        torch.optim.Adam(critic_params, lr=hp.lr_critic, fused=fused),
+    )
+
+
 def evaluate(actor, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
     """The deterministic policy (no exploration) on held-out scenarios, from a fixed seed."""
     env.set_seed(seed)
@@ -121,10 +132,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     loss = build_loss(env, algo, hp)
     actor = loss.actor_network
     target_updater = SoftUpdate(loss, tau=hp.tau)
-    actor_params = list(loss.actor_network_params.values(True, True))
-    critic_params = [p for name, p in loss.named_parameters() if not name.startswith("actor_network_params")]
-    actor_optim = torch.optim.Adam(actor_params, lr=hp.lr_actor)
-    critic_optim = torch.optim.Adam(critic_params, lr=hp.lr_critic)  # one step for all critics
+    actor_optim, critic_optim = make_optimizers(loss, hp)
 
     # --- exploration, collector, buffer -------------------------------------------------------
     anneal_frames = max(1, int(hp.exploration_anneal_fraction * total_frames))

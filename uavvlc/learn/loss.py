@@ -157,8 +157,11 @@ class MultiAgentDDPGLoss(LossModule):
         if self.has_global:
             rows = self._substituted(policy_action, batch_action)
             obs_rows = obs.unsqueeze(0).expand(rows.shape[0], *obs.shape)
-            twin_values = self._global_q(obs_rows, rows, self.global_critic_params.detach())
-            terms["global"] = self._own_rows(twin_values[0])  # Q_G1, as TD3 does
+            # Q_G1 alone, as TD3 does: index the first twin instead of evaluating both
+            first_twin = self.global_critic_params.detach()[0]
+            td = TensorDict({OBS: obs_rows, ACTION: rows}, batch_size=rows.shape[:-2])
+            with first_twin.to_module(self.global_critic):
+                terms["global"] = self._own_rows(self.global_critic(td).get(GLOBAL_Q))
         return terms
 
     def actor_loss(self, batch: TensorDictBase) -> TensorDict:
