@@ -146,3 +146,46 @@ def test_paper_preset_composes_to_spec_8():
     assert (cfg.train.lr_critic, cfg.train.lr_actor, cfg.train.gamma, cfg.train.tau) == (1e-3, 1e-4, 0.99, 0.0005)
     assert (cfg.train.batch_size, cfg.train.buffer_size) == (64, 50_000)
     assert (cfg.scenario.decisions_per_frame, cfg.scenario.frames_per_episode) == (100, 500)
+
+
+def test_nan_loss_stops_naming_it_with_last_good_checkpoint(tmp_path, monkeypatch):
+    from uavvlc.learn.loss import MultiAgentDDPGLoss
+
+    original = MultiAgentDDPGLoss.critic_loss
+    calls = {"n": 0}
+
+    def poisoned(self, batch):
+        out = original(self, batch)
+        calls["n"] += 1
+        if calls["n"] == 6:
+            out["loss_local_critic"] = out["loss_local_critic"] * float("nan")
+        return out
+
+    monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)
+    with pytest.raises(RuntimeError, match="loss_local_critic is nan"):
+        train(compose_run(), tmp_path)
+    saved = checkpoint.load(tmp_path / "checkpoints" / "last_good.pt")
+    assert saved["state"]["updates"] == 5
+    assert all(torch.isfinite(v).all() for v in saved["loss"].values() if v.is_floating_point())
+
+
+def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
+    import signal
+
+    import uavvlc.train as trainer
+
+    original = trainer.env_metrics
+    frames = {"n": 0}
+
+    def metrics_then_signal(data, prefix=""):
+        if prefix == "train/":
+            frames["n"] += 1
+            if frames["n"] == 3:
+                signal.raise_signal(signal.SIGTERM)
+        return original(data, prefix)
+
+    monkeypatch.setattr(trainer, "env_metrics", metrics_then_signal)
+    summary = train(compose_run(), tmp_path)
+    assert summary["frames"] == 3
+    assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["state"]["frame"] == 3
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
