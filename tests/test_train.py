@@ -189,3 +189,18 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     assert summary["frames"] == 3
     assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["state"]["frame"] == 3
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
+
+
+def test_episode_means_and_resolved_config_in_run_folder(tmp_path):
+    train(compose_run(), tmp_path)  # 5-frame episodes, 8 frames: one episode row
+    lines = (tmp_path / "metrics.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    values = [dict(zip(header, line.split(","), strict=True)) for line in lines[1:]]
+    episode_rows = [v for v in values if v["episode/reward"]]
+    assert [v["frame"] for v in episode_rows] == ["5"]
+    expected = sum(float(v["train/reward"]) for v in values[:5]) / 5
+    assert float(episode_rows[0]["episode/reward"]) == pytest.approx(expected)
+    from omegaconf import OmegaConf
+
+    saved = OmegaConf.load(tmp_path / "config.yaml")
+    assert saved.algo.name == "modified" and saved.train.total_decisions == 320

@@ -118,6 +118,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     _check_logger_available(run.logger.backend)
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(OmegaConf.structured(run), out / "config.yaml")  # the resolved config, also outside Hydra
     scenario, algo, hp = run.scenario, run.algo, run.train
     if hp.threads:
         torch.set_num_threads(hp.threads)
@@ -143,7 +144,9 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
         annealing_num_steps=anneal_frames,
         action_key=ACTION,
     )
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(hp.buffer_size), batch_size=hp.batch_size)
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(hp.buffer_size, device=env.device), batch_size=hp.batch_size
+    )
 
     state = {"frame": 0, "updates": 0, "decisions": 0, "owed_updates": 0.0}
     table = CsvTable(out / "metrics.csv")  # always; wandb / tensorboard in addition
@@ -222,6 +225,12 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
             elapsed = time.perf_counter() - start
             row |= {"decisions_per_s": state["decisions"] / elapsed, "updates_per_s": state["updates"] / elapsed}
             row["exploration_sigma"] = float(noise.sigma)
+            if state["frame"] % scenario.frames_per_episode == 0:  # an episode ended: its means
+                earlier = max(0, len(table.rows) - scenario.frames_per_episode + 1)
+                episode = table.rows[earlier:] + [row]
+                for key in [k for k in row if k.startswith("train/")]:
+                    values = [r[key] for r in episode if key in r]
+                    row[f"episode/{key[6:]}"] = sum(values) / len(values)
             if state["frame"] % hp.eval_every_frames == 0 or state["frame"] == total_frames:
                 row |= {f"eval/{k}": v for k, v in evaluate(actor, eval_env, hp.eval_frames, hp.eval_seed).items()}
             table.append(row)
