@@ -5,9 +5,11 @@ defaults:
   - algo: modified
   - train: quick
   - logger: csv
+  - budget: none
   - _self_
 
 seed: 0
+experiment: null  # set by conf/experiment/*.yaml; the report reads it
 resume: null
 progress: true
 

@@ -86,6 +86,16 @@ def build_loss(env: UavVlcEnv, algo, hp) -> MultiAgentDDPGLoss:
     return MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
 
 
+def load_policy(path: str | Path, device: str = "cpu"):
+    """The trained deterministic actor of a checkpoint, with the run config it was trained under."""
+    saved = checkpoint.load(path)
+    run = to_run_config(OmegaConf.merge(OmegaConf.structured(RunConfig), saved["config"]))
+    env = UavVlcEnv(run.scenario, batch_size=1, device=device, seed=0)
+    loss = build_loss(env, run.algo, run.train)
+    loss.load_state_dict(saved["loss"])
+    return loss.actor_network, run
+
+
 def make_optimizers(loss: MultiAgentDDPGLoss, hp) -> tuple[torch.optim.Optimizer, torch.optim.Optimizer]:
     """Adam for the actors and one Adam for all critics (one backward, one step), fused kernels."""
     actor_params = list(loss.actor_network_params.values(True, True))
@@ -349,12 +359,25 @@ class _progress:
 
 @hydra.main(version_base=None, config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> None:
-    from hydra.core.hydra_config import HydraConfig
+    import traceback
 
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hydra_cfg = HydraConfig.get()
+    output_dir = Path(hydra_cfg.runtime.output_dir)
     try:
-        summary = train(cfg, HydraConfig.get().runtime.output_dir)
-    except ConfigError as err:
-        raise SystemExit(str(err)) from None
+        summary = train(cfg, output_dir)
+    except Exception as err:
+        if hydra_cfg.mode != RunMode.MULTIRUN:
+            if isinstance(err, ConfigError):
+                raise SystemExit(str(err)) from None
+            raise
+        # in a sweep, one failed job must not stop or corrupt the others: record it and go on
+        # (the report marks a job folder with error.txt and no summary.json as failed)
+        (output_dir / "error.txt").write_text(traceback.format_exc())
+        print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
+        return
     print(
         f"reward: first frames {summary['first_frames_reward']:.4f} -> last frames "
         f"{summary['last_frames_reward']:.4f}; random policy {summary['random_policy_eval_reward']:.4f}; "

@@ -76,6 +76,7 @@ class RunConfig:
     train: TrainConfig = MISSING
     logger: LoggerConfig = MISSING
     seed: int = 0
+    experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
     resume: str | None = None  # a checkpoint file to continue from
     progress: bool = True
 

@@ -1,0 +1,14 @@
+# @package _global_
+# The quick budget: 3 seeds and short runs on one core each, so that a whole experiment fits in
+# about 30 minutes on a 2-core machine with hydra/launcher=joblib (two jobs at a time). Too small
+# to judge effects of a few percent: the report says so through its intervals.
+train:
+  total_decisions: 8000
+  threads: 1
+  eval_every_frames: 20
+  checkpoint_every_frames: 50
+progress: false
+hydra:
+  sweeper:
+    params:
+      seed: 0,1,2

@@ -1,0 +1,14 @@
+# @package _global_
+# E3: modified MADDPG against MADDPG, decentralized MADDPG and DDPG (the paper's baseline figure).
+# python -m uavvlc.train -m +experiment=algorithms [budget=quick|paper] [hydra/launcher=joblib|submitit_local|slurm]
+defaults:
+  - override /budget: quick
+  - override /hydra/launcher: joblib
+
+experiment: algorithms
+hydra:
+  sweep:
+    dir: multirun/algorithms/${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      algo: modified,maddpg,dec_maddpg,ddpg

@@ -1,0 +1,115 @@
+"""The paper's experiments as Hydra sweeps: each composes into its intended jobs; launchers run them."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+from uavvlc.train import CONF_DIR
+
+
+def jobs_of(experiment, *overrides):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+        cfg = compose(
+            config_name="config", overrides=[f"+experiment={experiment}", *overrides], return_hydra_config=True
+        )
+    params = cfg.hydra.sweeper.params
+    parsed = OverridesParser.create().parse_overrides([f"{key}={value}" for key, value in params.items()])
+    (batch,) = BasicSweeper.split_arguments(parsed, None)
+    return cfg, [dict(item.split("=", 1) for item in job) for job in batch]
+
+
+@pytest.mark.parametrize("budget,seeds", [("quick", 3), ("paper", 5)])
+def test_alpha_sweep(budget, seeds):
+    cfg, jobs = jobs_of("alpha_sweep", f"budget={budget}")
+    assert len(jobs) == 6 * seeds
+    assert sorted({float(j["scenario.alpha"]) for j in jobs}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert sorted({int(j["seed"]) for j in jobs}) == list(range(seeds))
+    assert cfg.experiment == "alpha_sweep"
+    assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
+    if budget == "paper":  # SPEC 8: the paper's sizes and budget
+        assert cfg.train.total_decisions == 50_000 and list(cfg.train.actor_hidden) == [1024, 512]
+        assert cfg.scenario.decisions_per_frame == 100
+    else:
+        assert cfg.train.total_decisions == 8000 and cfg.train.threads == 1
+
+
+def test_min_rate_sweep_is_log_spaced_past_where_it_binds():
+    _, jobs = jobs_of("min_rate_sweep")
+    rates = sorted({float(j["scenario.min_user_rate"]) for j in jobs})
+    assert rates[0] == 100.0 and rates[-1] >= 1e7  # from the default 0.1 kb/s to past a link's rate
+    ratios = {round(b / a, 6) for a, b in zip(rates, rates[1:], strict=False)}
+    assert ratios == {10.0}
+    assert len(jobs) == len(rates) * 3
+
+
+def test_algorithms():
+    _, jobs = jobs_of("algorithms")
+    assert sorted({j["algo"] for j in jobs}) == ["ddpg", "dec_maddpg", "maddpg", "modified"]
+    assert len(jobs) == 12
+
+
+def test_comp_at_five_uavs_fifteen_users():
+    cfg, jobs = jobs_of("comp")
+    assert (cfg.scenario.num_uavs, cfg.scenario.num_users) == (5, 15)
+    assert sorted({j["scenario.comp"] for j in jobs}) == ["False", "True"]
+    assert len(jobs) == 6
+
+
+def test_grid():
+    _, jobs = jobs_of("grid")
+    combos = {(j["scenario.num_uavs"], j["scenario.num_users"], j["scenario.alpha"], j["scenario.comp"]) for j in jobs}
+    assert len(combos) == 2 * 2 * 2 * 2 and len(jobs) == 16 * 3
+
+
+def test_motion_at_alpha_08():
+    cfg, jobs = jobs_of("motion")
+    assert cfg.scenario.alpha == 0.8
+    assert sorted({j["scenario.motion"] for j in jobs}) == ["constant_acceleration", "constant_velocity"]
+
+
+TINY = [
+    "train.total_decisions=160",
+    "train.num_envs=2",
+    "train.init_random_decisions=40",
+    "train.eval_envs=2",
+    "train.eval_frames=1",
+    "train.actor_hidden=[16]",
+    "train.local_critic_hidden=[16]",
+    "train.global_critic_hidden=[16]",
+    "progress=false",
+]
+
+
+def multirun(tmp_path, launcher, sweep):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}"]
+    if launcher == "submitit_local":
+        command.append("hydra.launcher.timeout_min=5")
+    done = subprocess.run([*command, *TINY, *sweep], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
+    folders = multirun(tmp_path, launcher, ["seed=0,1"])
+    assert len(folders) == 2
+    for folder in folders:
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["decisions"] == 160
+        assert (folder / ".hydra" / "overrides.yaml").is_file()
+
+
+def test_a_failing_job_does_not_stop_the_others(tmp_path):
+    folders = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"])
+    assert len(folders) == 2
+    ok = [f for f in folders if (f / "summary.json").exists()]
+    failed = [f for f in folders if (f / "error.txt").exists()]
+    assert len(ok) == 1 and len(failed) == 1
+    assert "scenario.alpha=7.0" in (failed[0] / "error.txt").read_text()
