@@ -1,12 +1,12 @@
 # The run: python -m uavvlc.train [algo=modified|maddpg|dec_maddpg|ddpg] [train=quick|paper] [key=value ...]
 defaults:
   - run_schema
+  - _self_  # first: the groups below (and experiments, budgets) override these values
   - scenario: default
   - algo: modified
   - train: quick
   - logger: csv
   - budget: none
-  - _self_
 
 seed: 0
 experiment: null  # set by conf/experiment/*.yaml; the report reads it
