@@ -29,6 +29,7 @@ from uavvlc.learn.config import RunConfig, register_configs, validate_run
 from uavvlc.learn.loss import MultiAgentDDPGLoss
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION, make_actor, make_global_critic, make_local_critic
+from uavvlc.policies import HeuristicPolicy, RandomPolicy
 
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 # what the losses read from a transition; the rest (diagnostics, state) stays out of the buffer
@@ -107,14 +108,21 @@ def make_optimizers(loss: MultiAgentDDPGLoss, hp) -> tuple[torch.optim.Optimizer
     )
 
 
-def evaluate(actor, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
-    """The deterministic policy (no exploration) on held-out scenarios, from a fixed seed."""
+def evaluate(policy, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
+    """A deterministic policy (no exploration) on held-out scenarios, from a fixed seed.
+
+    ``policy`` is any callable ``td -> td`` writing ``("agents", "action")``: a trained actor or a
+    reference policy of :mod:`uavvlc.policies`. ``None`` (or ``random_policy=True``) is the random
+    policy, seeded from ``seed``. Training and ``python -m uavvlc.evaluate`` both come through here.
+    """
+    if random_policy or policy is None:
+        policy = RandomPolicy(env, seed=seed)
     env.set_seed(seed)
     steps = frames * env.cfg.decisions_per_frame
     generator_state = torch.get_rng_state()
-    torch.manual_seed(seed)  # random_policy draws from torch's generator: keep it off the training stream
+    torch.manual_seed(seed)  # a policy drawing from torch's generator stays off the training stream
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        data = env.rollout(steps, None if random_policy else actor, break_when_any_done=False)
+        data = env.rollout(steps, policy, break_when_any_done=False)
     torch.set_rng_state(generator_state)
     return env_metrics(data)
 
@@ -209,7 +217,11 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
         stop["signal"] = signal.Signals(signum).name
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    random_reference = evaluate(actor, eval_env, hp.eval_frames, hp.eval_seed, random_policy=True)
+    # the SPEC 10 references on the same held-out scenarios, through the same evaluation
+    references = {
+        name: evaluate(policy, eval_env, hp.eval_frames, hp.eval_seed)
+        for name, policy in (("random", None), ("heuristic", HeuristicPolicy(eval_env)))
+    }
     progress = _progress(run, remaining_frames)
     start = time.perf_counter()
     update_time = 0.0
@@ -263,7 +275,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
         progress.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    summary = _summary(table.rows, random_reference, final, update_time, start, scenario)
+    summary = _summary(table.rows, references, final, update_time, start, scenario)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -310,7 +322,7 @@ def _sigma(hp, frame: int, anneal_frames: int) -> float:
     return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * progress
 
 
-def _summary(rows, random_reference, final, update_time, start, scenario) -> dict:
+def _summary(rows, references, final, update_time, start, scenario) -> dict:
     window = max(1, len(rows) // 10)
     first = [r["train/reward"] for r in rows[:window]]
     last = [r["train/reward"] for r in rows[-window:]]
@@ -323,9 +335,10 @@ def _summary(rows, random_reference, final, update_time, start, scenario) -> dic
         "updates": last_row.get("updates", 0),
         "first_frames_reward": sum(first) / len(first) if first else None,
         "last_frames_reward": sum(last) / len(last) if last else None,
-        "random_policy_eval_reward": random_reference["reward"],
+        "random_policy_eval_reward": references["random"]["reward"],
         "final_eval": {k[5:]: v for k, v in evals[-1].items() if k.startswith("eval/")} if evals else None,
-        "random_policy_eval": random_reference,
+        "random_policy_eval": references["random"],
+        "heuristic_policy_eval": references["heuristic"],
         "elapsed_s": elapsed,
         "update_time_s": update_time,
         "checkpoint": str(final),
@@ -381,6 +394,7 @@ def main(cfg: DictConfig) -> None:
     print(
         f"reward: first frames {summary['first_frames_reward']:.4f} -> last frames "
         f"{summary['last_frames_reward']:.4f}; random policy {summary['random_policy_eval_reward']:.4f}; "
+        f"heuristic {summary['heuristic_policy_eval']['reward']:.4f}; "
         f"final eval {summary['final_eval']['reward'] if summary['final_eval'] else float('nan'):.4f}"
     )
 

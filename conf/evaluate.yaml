@@ -1,0 +1,21 @@
+# Evaluate a policy on held-out scenarios:
+#   python -m uavvlc.evaluate policy=heuristic|random|checkpoint:PATH [scenario.key=value ...]
+# With policy=checkpoint:PATH the scenario is the checkpoint's, unless overridden here.
+defaults:
+  - evaluate_schema
+  - scenario: default
+  - _self_
+
+policy: heuristic
+seed: 10000  # held-out scenarios (train.eval_seed's default, far from the training seeds)
+envs: 8  # scenarios side by side (train.eval_envs's default)
+frames: 2  # frames of N slots per scenario (train.eval_frames's default)
+device: cpu
+output_dir: null  # null: Hydra's run folder below
+
+hydra:
+  run:
+    dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}

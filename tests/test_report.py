@@ -1,0 +1,440 @@
+"""uavvlc.report on synthetic sweep folders with known numbers (no training, no torch rollout)."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from uavvlc import report
+from uavvlc.report import (
+    build_report,
+    canon,
+    claims_for,
+    expand_sweep_value,
+    final_window_means,
+    mean_ci,
+    read_sweep,
+    relative_effect,
+    slope_ci,
+    t_quantile,
+    verdict,
+)
+
+FRAMES = 20  # per synthetic run; the final window is its last max(1, 20 // 10) = 2 frames
+EVAL_KEYS = ("reward", "global_reward", "total_rate_mbps", "total_power_w", "outage", "served_users", "comp_users")
+
+
+# ---------------------------------------------------------------------------------------------
+# a synthetic sweep, written by hand
+# ---------------------------------------------------------------------------------------------
+def write_job(
+    root: Path,
+    name: str,
+    overrides: list[str],
+    *,
+    seed: int,
+    experiment: str | None,
+    final: dict[str, float] | None = None,
+    evaluation: dict[str, float] | None = None,
+    scenario: dict | None = None,
+    algo: str = "modified",
+    heuristic: dict[str, float] | None = None,
+    failed: bool = False,
+) -> Path:
+    """One job folder: the last two frames of each train/ curve hold ``final``, the earlier ones far off."""
+    job = root / name
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    cfg = {
+        "scenario": {"num_uavs": 3, "num_users": 9, "decisions_per_frame": 10, "alpha": 0.8, "comp": True}
+        | (scenario or {}),
+        "algo": {"name": algo},
+        "train": {"total_decisions": FRAMES * 40, "num_envs": 4, "eval_seed": 10000, "eval_envs": 2, "eval_frames": 1},
+        "seed": seed,
+        "experiment": experiment,
+    }
+    (job / "config.yaml").write_text(yaml.safe_dump(cfg))
+    final = {"reward": -1.0, "total_rate_mbps": 20.0, "total_power_w": 30.0, "outage": 0.2} | (final or {})
+    names = ["frame", "decisions", "updates"] + [f"train/{k}" for k in final] + ["eval/reward"]
+    lines = [",".join(names)]
+    for frame in range(1, FRAMES + 1):
+        last = frame > FRAMES - 2
+        cells = [str(frame), str(frame * 40), str(frame * 10)]
+        cells += [repr(v if last else v - 1000.0) for v in final.values()]
+        cells.append("-0.5" if frame % 10 == 0 else "")
+        lines.append(",".join(cells))
+    if failed:
+        (job / "metrics.csv").write_text("\n".join(lines[:5]) + "\n")
+        (job / "error.txt").write_text("Traceback (most recent call last):\nValueError: synthetic failure\n")
+        return job
+    (job / "metrics.csv").write_text("\n".join(lines) + "\n")
+    evaluation = {k: 1.0 for k in EVAL_KEYS} | (evaluation or final)
+    summary = {
+        "frames": FRAMES,
+        "decisions": FRAMES * 40,
+        "updates": FRAMES * 10,
+        "first_frames_reward": final["reward"] - 1000.0,
+        "last_frames_reward": final["reward"],
+        "final_eval": evaluation,
+        "random_policy_eval": {k: 0.5 for k in EVAL_KEYS} | {"reward": -2.0},
+        "checkpoint": str(job / "checkpoints" / "final.pt"),
+    }
+    if heuristic is not None:
+        summary["heuristic_policy_eval"] = {k: 0.7 for k in EVAL_KEYS} | heuristic
+    (job / "summary.json").write_text(json.dumps(summary))
+    return job
+
+
+def motion_sweep(root: Path, ca_rewards, cv_rewards) -> Path:
+    num = 0
+    for motion, rewards in (("constant_acceleration", ca_rewards), ("constant_velocity", cv_rewards)):
+        for seed, value in enumerate(rewards):
+            overrides = [f"scenario.motion={motion}", f"seed={seed}", "+experiment=motion", "budget=quick"]
+            write_job(
+                root,
+                f"{num}_{','.join(overrides)}",
+                overrides,
+                seed=seed,
+                experiment="motion",
+                final={"reward": value},
+                scenario={"motion": motion},
+                heuristic={"reward": -1.5},
+            )
+            num += 1
+    return root
+
+
+def write_plan(root: Path, params: dict[str, str], task: list[str], experiment: str) -> None:
+    plan = {"hydra": {"sweeper": {"params": params}, "overrides": {"task": task}}, "experiment": experiment}
+    (root / "multirun.yaml").write_text(yaml.safe_dump(plan))
+
+
+def t975(dof: int) -> float:
+    """Closed forms of Student's t quantile: dof 1 (Cauchy) and dof 2."""
+    p = 0.975
+    if dof == 1:
+        return math.tan(math.pi * (p - 0.5))
+    if dof == 2:
+        return (2 * p - 1) / math.sqrt(2 * p * (1 - p))
+    raise ValueError(dof)
+
+
+def table_rows(md: str, section: str, table: str = "Training") -> dict[str, list[str]]:
+    """The rows of a section's table as {first cell: cells}."""
+    text = md.split(f"(`{section}`)", 1)[1]
+    text = text.split(f"### {table}", 1)[1].split("\n\n", 2)[1]
+    rows = {}
+    for line in text.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows[cells[0]] = cells
+    return rows
+
+
+def parse_estimate(cell: str) -> tuple[float, float]:
+    mean, half = cell.split(" ± ")
+    return float(mean), float(half.split()[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# statistics
+# ---------------------------------------------------------------------------------------------
+def test_t_quantile_against_closed_forms_and_tables():
+    assert t_quantile(0.975, 1) == pytest.approx(t975(1), rel=1e-9)
+    assert t_quantile(0.975, 2) == pytest.approx(t975(2), rel=1e-9)
+    for dof, value in ((3, 3.182446305), (4, 2.776445105), (9, 2.262157163), (29, 2.045229642)):
+        assert t_quantile(0.975, dof) == pytest.approx(value, rel=1e-7)
+    assert t_quantile(0.975, 1e9) == pytest.approx(1.959963985, rel=1e-7)
+    assert t_quantile(0.025, 4) == pytest.approx(-2.776445105, rel=1e-7)
+    assert report.t_cdf(t_quantile(0.9, 3.7), 3.7) == pytest.approx(0.9, abs=1e-10)  # real dof (Welch)
+
+
+def test_mean_ci_is_student_t():
+    values = [1.0, 2.0, 4.0]
+    mean = 7 / 3
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / 2)
+    est = mean_ci(values)
+    assert est.mean == pytest.approx(mean)
+    assert est.half_width == pytest.approx(t975(2) * sd / math.sqrt(3))
+    one = mean_ci([5.0])
+    assert one.mean == 5.0 and one.half_width is None and one.lo is None
+    assert "CI undefined" in report.fmt_estimate(one)
+    assert mean_ci([]).n == 0 and report.fmt_estimate(mean_ci([])) == "missing"
+
+
+def test_relative_effect_delta_method_welch():
+    a, b = [-0.9, -1.0, -1.1], [-1.2, -1.0]
+    ma, mb = -1.0, -1.1
+    va_s, vb_s = 0.01, 0.02  # sample variances
+    va = va_s / (3 * mb**2)
+    vb = ma**2 * vb_s / (2 * mb**4)
+    dof = (va + vb) ** 2 / (va**2 / 2 + vb**2 / 1)
+    eff = relative_effect(a, b)
+    assert eff.value == pytest.approx((ma - mb) / abs(mb))  # +9.1%: a's reward is the larger, rewards < 0
+    assert eff.value > 0
+    assert eff.dof == pytest.approx(dof)
+    half = t_quantile(0.975, dof) * math.sqrt(va + vb)
+    assert (eff.lo, eff.hi) == (pytest.approx(eff.value - half), pytest.approx(eff.value + half))
+    assert relative_effect([1.0], [2.0, 2.1]).lo is None  # n = 1: undefined
+    assert relative_effect([], [2.0, 2.1]).value is None
+
+
+def test_slope_ci_ols():
+    x = [0.0, 0.0, 1.0, 1.0, 2.0, 2.0]
+    y = [1.0, 1.2, 2.0, 2.2, 3.0, 3.2]  # slope 1, residuals ±0.1
+    eff = slope_ci(x, y)
+    assert eff.value == pytest.approx(1.0)
+    se = math.sqrt((6 * 0.01) / 4 / 4.0)  # sse/(n-2)/sxx
+    assert eff.hi - eff.value == pytest.approx(t_quantile(0.975, 4) * se)
+    assert report.spearman([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize(
+    "lo,hi,direction,margin,word",
+    [
+        (0.01, 0.2, +1, None, "reproduced"),
+        (-0.2, -0.01, +1, None, "not reproduced"),
+        (-0.1, 0.3, +1, None, "inconclusive"),
+        (-0.02, 0.03, +1, 0.04, "not reproduced"),  # clearly no effect of the claimed size
+        (-0.3, -0.1, -1, None, "reproduced"),
+        (None, None, +1, None, "inconclusive"),
+    ],
+)
+def test_verdict(lo, hi, direction, margin, word):
+    assert verdict(lo, hi, direction, margin) == word
+
+
+def test_sweep_values_and_canonical_numbers():
+    assert expand_sweep_value("0.0,0.2,1") == ["0", "0.2", "1"]
+    assert expand_sweep_value("range(0,1,0.25)") == ["0", "0.25", "0.5", "0.75"]
+    assert expand_sweep_value("choice(modified,ddpg)") == ["modified", "ddpg"]
+    assert expand_sweep_value("glob(*)") is None
+    assert canon("1.0") == canon("1") == canon(1) and canon("True") == canon(True) == "true"
+
+
+def test_final_window_is_the_last_tenth():
+    import numpy as np
+
+    curves = {"train/reward": np.arange(1.0, 21.0), "train/outage": np.array([1.0, np.nan, 3.0])}
+    means = final_window_means(curves)
+    assert means["reward"] == pytest.approx(19.5)  # frames 19, 20
+    assert means["outage"] == pytest.approx(3.0)  # max(1, 3 // 10) = 1 frame
+
+
+# ---------------------------------------------------------------------------------------------
+# claims on constructed sweeps
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "ca,cv,word",
+    [
+        ([-0.90, -0.91, -0.89], [-1.00, -1.01, -0.99], "reproduced"),  # +10%, tight
+        ([-1.10, -1.11, -1.09], [-1.00, -1.01, -0.99], "not reproduced"),  # -10%, tight
+        ([-0.5, -1.5, -0.9], [-1.0, -0.4, -1.6], "inconclusive"),  # noisy
+        ([-1.001, -1.000, -0.999], [-1.000, -1.001, -0.999], "not reproduced"),  # clearly no effect
+    ],
+)
+def test_motion_claim_verdicts(tmp_path, ca, cv, word):
+    sweep = read_sweep(motion_sweep(tmp_path, ca, cv))
+    (claim,) = claims_for(report.EXPERIMENTS["motion"], sweep.variants["motion"])
+    assert claim.verdict == word
+    expected = (sum(ca) / 3 - sum(cv) / 3) / abs(sum(cv) / 3)
+    assert f"e = {100 * expected:+.1f}%" in claim.lines[0]
+
+
+def test_algorithms_claim_needs_every_baseline(tmp_path):
+    rewards = {"modified": -0.5, "maddpg": -0.8, "dec_maddpg": -0.9}  # ddpg never ran
+    for i, (algo, value) in enumerate(rewards.items()):
+        for seed in range(2):
+            overrides = [f"algo={algo}", f"seed={seed}", "+experiment=algorithms"]
+            write_job(
+                tmp_path,
+                f"{2 * i + seed}_x",
+                overrides,
+                seed=seed,
+                experiment="algorithms",
+                algo=algo,
+                final={"reward": value + 0.01 * seed},
+            )
+    variants = read_sweep(tmp_path).variants["algorithms"]
+    labels = [v.label for v in variants]
+    assert labels[-1] == "algo=ddpg (listed in SPEC 10, not in this sweep)"
+    (claim,) = claims_for(report.EXPERIMENTS["algorithms"], variants)
+    assert claim.verdict == "inconclusive"  # two reproduced, ddpg missing
+    assert sum("**reproduced**" in line.split("; final eval")[0] for line in claim.lines) == 2
+    assert "no ok runs of ddpg" in claim.lines[-1]
+
+
+# ---------------------------------------------------------------------------------------------
+# the whole report
+# ---------------------------------------------------------------------------------------------
+def test_alpha_sweep_report_marks_failed_and_missing(tmp_path):
+    root = tmp_path / "sweep"
+    root.mkdir()
+    write_plan(root, {"scenario.alpha": "0.0,0.5,0.8,1.0", "seed": "0,1"}, ["+experiment=alpha_sweep"], "alpha_sweep")
+    num = 0
+    values = {(0.0, 0): 10.0, (0.0, 1): 12.0, (0.5, 0): 20.0}
+    for (alpha, seed), power in values.items():
+        overrides = [f"scenario.alpha={alpha}", f"seed={seed}", "+experiment=alpha_sweep"]
+        write_job(
+            root,
+            f"{num}_{','.join(overrides)}",
+            overrides,
+            seed=seed,
+            experiment="alpha_sweep",
+            final={"total_power_w": power, "reward": -alpha},
+            scenario={"alpha": alpha},
+        )
+        num += 1
+    overrides = ["scenario.alpha=0.5", "seed=1", "+experiment=alpha_sweep"]
+    write_job(root, "3_failed", overrides, seed=1, experiment="alpha_sweep", scenario={"alpha": 0.5}, failed=True)
+    (root / "4_+experiment=alpha_sweep,scenario.alpha=1.0,seed=0").mkdir()  # never started: folder name only
+
+    md = build_report(root).read_text()  # no checkpoint: E7 skipped, no rollout
+    rows = table_rows(md, "alpha_sweep")
+    # alpha = 0: two seeds, power 10 and 12 -> 11 ± t(0.975, 1) * sd / sqrt(2)
+    half = t975(1) * math.sqrt(2.0) / math.sqrt(2)  # sd of (10, 12) is sqrt(2)
+    assert rows["scenario.alpha=0"][5] == f"11 ± {half:.2g}"
+    assert parse_estimate(rows["scenario.alpha=0"][5]) == pytest.approx((11.0, half), rel=0.05)
+    assert rows["scenario.alpha=0"][1] == "2 of 2 (seeds 0,1)"
+    # alpha = 0.5: one ok seed, one failed -> no interval, the failure marked
+    assert rows["scenario.alpha=0.5"][5] == "20 (n=1: CI undefined)"
+    assert "1 failed (seed 1)" in rows["scenario.alpha=0.5"][2]
+    assert "ValueError: synthetic failure" in md
+    # alpha = 1 never started, 0.8 planned but absent, 0.2/0.4/0.6 only in SPEC 10: no numbers
+    missing = [
+        "scenario.alpha=1",
+        "scenario.alpha=0.8 (in multirun.yaml, no job folder)",
+        "scenario.alpha=0.2 (listed in SPEC 10, not in this sweep)",
+        "scenario.alpha=0.6 (listed in SPEC 10, not in this sweep)",
+    ]
+    for table in ("Training", "Final eval"):
+        rows = table_rows(md, "alpha_sweep", table)
+        for label in missing:
+            assert rows[label][3:] == ["missing"] * 4, label
+            assert not re.search(r"\d", "".join(rows[label][3:]))
+        assert "1 not started (seed 0)" in rows["scenario.alpha=1"][2]
+        # references: no heuristic in any summary; random from every ok summary, per alpha
+        heuristic = [r for k, r in rows.items() if k.startswith("*heuristic")]
+        assert heuristic and all(r[3:] == ["missing"] * 4 for r in heuristic)
+        random_rows = {k: r for k, r in rows.items() if k.startswith("*random")}
+        assert random_rows["*random policy (reference, eval) @ scenario.alpha=0*"][3] == "-2 ± 0"
+        assert (
+            random_rows["*random policy (reference, eval) @ scenario.alpha=0.8 (in multirun.yaml, no job folder)*"][3:]
+            == ["missing"] * 4
+        )
+    assert "### Claim: The power rises with alpha (E1)." in md
+    assert "n = 3 runs, 2 variants" in md
+    for ext in ("png", "pdf"):
+        assert (root / f"e1_alpha_sweep.{ext}").stat().st_size > 1000
+    assert "Not drawn: no ok run with `checkpoints/final.pt`." in md
+
+
+def test_every_experiment_writes_its_figures(tmp_path):
+    def sweep(name, experiment, variants):
+        root = tmp_path / name
+        num = 0
+        for overrides, kwargs in variants:
+            final = kwargs.pop("final", {"reward": -1.0})
+            for seed in range(2):
+                full = [*overrides, f"seed={seed}", f"+experiment={experiment}"]
+                shifted = {k: v + 0.01 * seed for k, v in final.items()}
+                job_kwargs = {"heuristic": {"reward": -1.2}} | kwargs
+                write_job(root, f"{num}_j", full, seed=seed, experiment=experiment, final=shifted, **job_kwargs)
+                num += 1
+        return root
+
+    algos = ["modified", "maddpg", "dec_maddpg", "ddpg"]
+
+    roots = {
+        "e3_algorithms": sweep(
+            "algorithms",
+            "algorithms",
+            [([f"algo={a}"], {"algo": a, "final": {"reward": -1 + i / 10}}) for i, a in enumerate(algos)],
+        ),
+        "e2_min_rate_sweep": sweep(
+            "min_rate",
+            "min_rate_sweep",
+            [
+                (
+                    [f"scenario.min_user_rate={r}"],
+                    {"scenario": {"min_user_rate": r}, "final": {"total_rate_mbps": 30 - i}},
+                )
+                for i, r in enumerate((100, 10000, 1000000))
+            ],
+        ),
+        "e4_comp": sweep(
+            "comp",
+            "comp",
+            [
+                ([f"scenario.comp={c}"], {"scenario": {"comp": c, "num_uavs": 5, "num_users": 15}})
+                for c in (True, False)
+            ],
+        ),
+        "e5_grid": sweep(
+            "grid",
+            "grid",
+            [
+                (
+                    [f"scenario.num_uavs={f}", f"scenario.num_users={m}", f"scenario.alpha={a}", f"scenario.comp={c}"],
+                    {
+                        "scenario": {"num_uavs": f, "num_users": m, "alpha": a, "comp": c},
+                        "final": {"total_power_w": 10 * f + a, "total_rate_mbps": m + 5 * c},
+                    },
+                )
+                for f, m in ((3, 9), (5, 15))
+                for a in (0.2, 0.8)
+                for c in (True, False)
+            ],
+        ),
+        "e6_motion": motion_sweep(tmp_path / "motion", [-0.9, -0.92], [-1.0, -1.02]),
+        "smoke_curves": sweep("smoke", "smoke", [(["train.lr_actor=0.01"], {}), (["train.lr_actor=0.001"], {})]),
+    }
+    for stem, root in roots.items():
+        md = build_report(root, trajectory=False).read_text()
+        for ext in ("png", "pdf"):
+            assert (root / f"{stem}.{ext}").stat().st_size > 1000, (stem, ext)
+        assert f"]({stem}.png)" in md and f"]({stem}.pdf)" in md
+    md = (roots["e3_algorithms"] / "report.md").read_text()  # one scenario: one row per reference
+    assert "| *heuristic policy (reference, eval)* | 8 (from the runs' summaries) |" in md
+    assert "-1.2 ± 0" in md
+    assert "not one of SPEC 10's: generic" in (roots["smoke_curves"] / "report.md").read_text()
+    md = (roots["e6_motion"] / "report.md").read_text()
+    assert "Overrides shared by all its variants" not in md  # budget=quick is not a variant key
+    assert "| scenario.motion=constant_acceleration | 2 (seeds 0,1) | 0 |" in md
+
+
+def test_incomplete_run_and_cli(tmp_path):
+    root = motion_sweep(tmp_path / "sweep", [-0.9, -0.91], [-1.0, -1.01])
+    summary_path = next(root.glob("0_*")) / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    summary["frames"] = 7  # a run stopped after 7 of 20 frames
+    summary_path.write_text(json.dumps(summary))
+    subprocess.run(
+        [sys.executable, "-m", "uavvlc.report", str(root), "--no-trajectory"], check=True, capture_output=True
+    )
+    md = (root / "report.md").read_text()
+    assert "incomplete (seed 0)" in md and "stopped early: 7 of 20 frames" in md
+    assert "| scenario.motion=constant_acceleration | 1 (seed 1) |" in md
+    assert "n=1: CI undefined" in md
+
+
+@pytest.mark.slow
+def test_real_tiny_run_with_trajectories(tmp_path):
+    """A real run folder (about 10 s of training) read back, with E7's rollout of its checkpoint."""
+    job = tmp_path / "sweep" / "job0"
+    tiny = ["train.total_decisions=320", "train.num_envs=4", "train.init_random_decisions=80"]
+    tiny += ["train.eval_every_frames=4", "train.eval_envs=2", "train.eval_frames=1", "progress=false"]
+    subprocess.run([sys.executable, "-m", "uavvlc.train", *tiny, f"hydra.run.dir={job}"], check=True)
+    md = build_report(job.parent, trajectory_frames=3).read_text()
+    assert "progress=" not in md.split("## All job folders")[0]  # no variant key
+    assert "1 (seed 0)" in md
+    assert "rolled out deterministically for 3 frames" in md
+    for ext in ("png", "pdf"):
+        assert (job.parent / f"e7_trajectories.{ext}").stat().st_size > 1000
+        assert (job.parent / f"unnamed_curves.{ext}").exists()
