@@ -1,0 +1,330 @@
+"""The report's matplotlib figures (PNG and PDF): curves with t bands, E2's rate against R_min,
+E5's rate against power, and E7's trajectories from a rollout of a trained policy.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from uavvlc.report.formatting import fmt
+from uavvlc.report.stats import LEVEL, Estimate, mean_ci, t_quantile
+from uavvlc.report.sweep import METRIC_LABEL, TABLE_METRICS, Experiment, Job, Variant, _num, _reference_groups
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, out: Path, stem: str) -> list[Path]:
+    paths = [out / f"{stem}.png", out / f"{stem}.pdf"]
+    fig.savefig(paths[0], dpi=120, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    _pyplot().close(fig)
+    return paths
+
+
+def curve_band(jobs: list[Job], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per frame the mean over runs and the 95% t band (NaN where fewer than two runs)."""
+    runs = [(j.curves["frame"], j.curves[column]) for j in jobs if column in j.curves and "frame" in j.curves]
+    if not runs:
+        empty = np.zeros(0)
+        return empty, empty, empty, empty
+    frames = np.unique(np.concatenate([f[np.isfinite(f)] for f, _ in runs]))
+    table = np.full((len(runs), len(frames)), np.nan)
+    for i, (f, v) in enumerate(runs):
+        ok = np.isfinite(f)
+        table[i, np.searchsorted(frames, f[ok])] = v[ok]
+    count = np.isfinite(table).sum(0)
+    keep = count > 0
+    frames, table, count = frames[keep], table[:, keep], count[keep]
+    mean = np.nanmean(table, axis=0)
+    half = np.full(len(frames), np.nan)
+    many = count >= 2
+    if many.any():
+        sd = np.nanstd(table[:, many], axis=0, ddof=1)
+        tq = np.array([t_quantile((1 + LEVEL) / 2, n - 1) for n in count[many]])
+        half[many] = tq * sd / np.sqrt(count[many])
+    return frames, mean, mean - half, mean + half
+
+
+def _plot_curves(ax, variants: list[Variant], names: dict, metric: str, colours: dict) -> bool:
+    drawn = False
+    for variant in variants:
+        frames, mean, lo, hi = curve_band(variant.ok_jobs, f"train/{metric}")
+        if len(frames) == 0:
+            continue
+        colour = colours.get(id(variant))
+        n = len(variant.ok_jobs)
+        (line,) = ax.plot(frames, mean, color=colour, lw=1.4, label=f"{names[id(variant)]} (n={n})")
+        ax.fill_between(frames, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+        drawn = True
+    ax.set_xlabel("frame")
+    ax.set_ylabel(METRIC_LABEL[metric])
+    ax.grid(alpha=0.3)
+    return drawn
+
+
+def _single_reference(variants: list[Variant], name: str) -> Estimate | None:
+    """The reference's eval reward when all the variants share one reference setting."""
+    groups = _reference_groups(variants)
+    if len(groups) != 1:
+        return None
+    (jobs,) = groups.values()
+    return mean_ci((j.references.get(name) or {}).get("reward") for j in jobs)
+
+
+def _display_names(exp: Experiment | None, variants: list[Variant]) -> dict:
+    names = {}
+    for variant in variants:
+        fv = variant.factor_values
+        if exp is None:
+            name = variant.label
+        elif exp.name == "alpha_sweep":
+            name = f"α = {fmt(_num(fv.get('scenario.alpha')), 3)}"
+        elif exp.name == "min_rate_sweep":
+            name = f"R_min = {fmt(_num(fv.get('scenario.min_user_rate')), 3)} b/s"
+        elif exp.name == "algorithms":
+            name = str(fv.get("algo.name"))
+        elif exp.name == "comp":
+            name = "CoMP" if fv.get("scenario.comp") is True else "no CoMP"
+        elif exp.name == "motion":
+            name = str(fv.get("scenario.motion")).replace("_", " ")
+        else:
+            name = variant.label
+        names[id(variant)] = name
+    # variants that differ in more than the factor keep their full label
+    seen: dict[str, int] = {}
+    for name in names.values():
+        seen[name] = seen.get(name, 0) + 1
+    for variant in variants:
+        if seen[names[id(variant)]] > 1:
+            names[id(variant)] = f"{names[id(variant)]} [{variant.label}]"
+    return names
+
+
+def _colours(variants: list[Variant], factor: str | None = None) -> dict:
+    plt = _pyplot()
+    if factor:
+        values = [_num(v.factor_values.get(factor)) for v in variants]
+        finite = [x for x in values if x is not None]
+        if finite:
+            lo, hi = min(finite), max(finite)
+            cmap = plt.get_cmap("viridis")
+            return {
+                id(v): cmap(0.9 * ((x - lo) / (hi - lo) if hi > lo else 0.5)) if x is not None else None
+                for v, x in zip(variants, values, strict=True)
+            }
+    cmap = plt.get_cmap("tab10")
+    return {id(v): cmap(i % 10) for i, v in enumerate(variants)}
+
+
+def figure_curves(
+    variants: list[Variant], exp: Experiment | None, metrics, out: Path, stem: str, title: str, colour_by=None
+):
+    plt = _pyplot()
+    shown = [v for v in variants if v.ok_jobs]
+    if not shown:
+        return []
+    names, colours = _display_names(exp, shown), _colours(shown, colour_by)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.6 * len(metrics), 3.8), squeeze=False)
+    for ax, metric in zip(axes[0], metrics, strict=True):
+        _plot_curves(ax, shown, names, metric, colours)
+        if metric == "reward" and exp is not None and exp.name in ("algorithms", "comp", "motion"):
+            for ref, style in (("heuristic", "--"), ("random", ":")):
+                est = _single_reference(variants, ref)
+                if est is not None and est.n:
+                    ax.axhline(est.mean, color="k", ls=style, lw=1, label=f"{ref} policy (eval)")
+    axes[0][0].legend(fontsize=7, loc="best")
+    fig.suptitle(title + "  (mean over seeds, 95% t band)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out, stem)
+
+
+def figure_min_rate(variants: list[Variant], out: Path, stem: str):
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    drawn = False
+    positive = all((_num(v.factor_values.get("scenario.min_user_rate")) or 0) > 0 for v in variants if v.ok_jobs)
+    for source, marker, label in (
+        ("final_window", "o-", "training, final window"),
+        ("final_eval", "s--", "final eval"),
+    ):
+        xs, ys, errs = [], [], []
+        for variant in variants:
+            x = _num(variant.factor_values.get("scenario.min_user_rate"))
+            est = variant.estimate(source, "total_rate_mbps")
+            if x is None or est.n == 0:
+                continue
+            xs.append(x)
+            ys.append(est.mean)
+            errs.append(est.half_width or 0.0)
+            for value in variant.values(source, "total_rate_mbps"):
+                ax.plot(x, value, marker[0], color="0.6", ms=3, alpha=0.6)
+        if xs:
+            ax.errorbar(xs, ys, yerr=errs, fmt=marker, capsize=3, label=label)
+            drawn = True
+    if not drawn:
+        plt.close(fig)
+        return []
+    if positive:
+        ax.set_xscale("log")
+    ax.set_xlabel("R_min (b/s)" + ("" if positive else " (linear: a value <= 0)"))
+    ax.set_ylabel("total rate (Mb/s)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("E2: total rate against R_min (mean, 95% CI; grey: seeds)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out, stem)
+
+
+def figure_grid(variants: list[Variant], out: Path, stem: str):
+    plt = _pyplot()
+    from matplotlib.lines import Line2D
+
+    shown = [
+        v
+        for v in variants
+        if v.estimate("final_window", "total_power_w").n and v.estimate("final_window", "total_rate_mbps").n
+    ]
+    if not shown:
+        return []
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    cmap = plt.get_cmap("viridis")
+    markers = "osD^vP*Xh<>"
+    fm_values = sorted(
+        {
+            (_num(v.factor_values.get("scenario.num_uavs")), _num(v.factor_values.get("scenario.num_users")))
+            for v in shown
+        },
+        key=lambda t: tuple(-1 if x is None else x for x in t),
+    )
+    for variant in shown:
+        fv = variant.factor_values
+        power = variant.estimate("final_window", "total_power_w")
+        rate = variant.estimate("final_window", "total_rate_mbps")
+        alpha = _num(fv.get("scenario.alpha"))
+        colour = cmap(alpha if alpha is not None else 0.5)
+        fm = (_num(fv.get("scenario.num_uavs")), _num(fv.get("scenario.num_users")))
+        filled = fv.get("scenario.comp") is not False
+        ax.errorbar(
+            power.mean,
+            rate.mean,
+            xerr=power.half_width or 0.0,
+            yerr=rate.half_width or 0.0,
+            fmt=markers[fm_values.index(fm) % len(markers)],
+            color=colour,
+            mfc=colour if filled else "none",
+            mec=colour,
+            ms=8,
+            capsize=2,
+            lw=1,
+        )
+    handles = [
+        Line2D([], [], ls="", marker=markers[i % len(markers)], color="0.3", label=f"F={fmt(f, 3)}, M={fmt(m, 3)}")
+        for i, (f, m) in enumerate(fm_values)
+    ]
+    handles += [
+        Line2D([], [], ls="", marker="o", color="0.3", label="CoMP on (filled)"),
+        Line2D([], [], ls="", marker="o", color="0.3", mfc="none", label="CoMP off (hollow)"),
+    ]
+    ax.legend(handles=handles, fontsize=7, loc="best")
+    scalar = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
+    fig.colorbar(scalar, ax=ax, label="alpha")
+    ax.set_xlabel("total power (W), training final window")
+    ax.set_ylabel("total rate (Mb/s), training final window")
+    ax.grid(alpha=0.3)
+    ax.set_title("E5: rate against power, one point per variant (95% CI bars)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out, stem)
+
+
+TRAJECTORY_DECISIONS = 2000  # the default rollout: one episode, at most this many decisions
+
+
+def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
+    """Positions of the UAVs and users under a trained policy, deterministic, one held-out scenario.
+
+    ``frames`` defaults to one episode (at most ``TRAJECTORY_DECISIONS`` decisions); it is capped
+    at one episode, so that no reset breaks the tracks.
+    """
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from uavvlc.env import UavVlcEnv
+    from uavvlc.train import load_policy
+
+    actor, run = load_policy(checkpoint)
+    if frames is None:
+        frames = max(1, TRAJECTORY_DECISIONS // run.scenario.decisions_per_frame)
+    frames = max(1, min(frames, run.scenario.frames_per_episode))  # one episode: no reset jump
+    env = UavVlcEnv(run.scenario, batch_size=1, seed=run.train.eval_seed)
+    steps = frames * run.scenario.decisions_per_frame
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        data = env.rollout(steps, actor, break_when_any_done=False)
+
+    def track(name: str) -> np.ndarray:
+        positions = data.get(("state", name))[0]
+        last = data.get(("next", "state", name))[0, -1:]
+        return torch.cat([positions, last]).double().cpu().numpy()  # [T + 1, n, 3]
+
+    return {
+        "uav": track("uav_position"),
+        "user": track("user_position"),
+        "frames": frames,
+        "seed": run.train.eval_seed,
+        "algo": run.algo.name,
+    }
+
+
+def figure_trajectories(traj: dict, out: Path, stem: str, title: str):
+    plt = _pyplot()
+    fig = plt.figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    cmap = plt.get_cmap("tab10")
+    for f in range(traj["uav"].shape[1]):
+        xyz = traj["uav"][:, f]
+        ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=cmap(f % 10), lw=1.6, label=f"UAV {f}")
+        ax.scatter(*xyz[0], color=cmap(f % 10), marker="o", s=20)
+        ax.scatter(*xyz[-1], color=cmap(f % 10), marker="^", s=30)
+    for m in range(traj["user"].shape[1]):
+        xyz = traj["user"][:, m]
+        ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color="0.5", lw=0.8, label="users" if m == 0 else None)
+        ax.scatter(*xyz[-1], color="0.4", marker="x", s=12)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(title, fontsize=9)
+    return _save(fig, out, stem)
+
+
+def _figures(exp: Experiment | None, name: str, variants: list[Variant], root: Path) -> list[Path]:
+    if exp is None:
+        return figure_curves(variants, None, TABLE_METRICS, root, f"{_safe(name)}_curves", f"{name}")
+    stem = f"{exp.id.lower()}_{exp.name}"
+    if exp.name == "alpha_sweep":
+        metrics = ("reward", "total_rate_mbps", "total_power_w")
+        return figure_curves(variants, exp, metrics, root, stem, "E1: convergence over alpha", "scenario.alpha")
+    if exp.name == "min_rate_sweep":
+        return figure_min_rate(variants, root, stem)
+    if exp.name == "algorithms":
+        return figure_curves(variants, exp, ("reward",), root, stem, "E3: algorithms")
+    if exp.name == "comp":
+        return figure_curves(variants, exp, ("reward", "total_rate_mbps"), root, stem, "E4: CoMP vs non-CoMP")
+    if exp.name == "grid":
+        return figure_grid(variants, root, stem)
+    if exp.name == "motion":
+        return figure_curves(variants, exp, ("reward",), root, stem, "E6: acceleration vs velocity")
+    return []
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^\w.-]+", "_", name)

@@ -1,0 +1,475 @@
+"""report.md of a sweep: definitions, tables of final-window means and final evals, the paper's
+claims with their measured effects and verdicts, the figure links, and the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from uavvlc.report.figures import TRAJECTORY_DECISIONS, _figures, figure_trajectories, rollout_trajectories
+from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
+from uavvlc.report.stats import LEVEL, mean_ci, relative_effect, slope_ci, spearman, verdict
+from uavvlc.report.sweep import (
+    EXPERIMENTS,
+    IGNORED_OVERRIDES,
+    IGNORED_PREFIXES,
+    METRIC_LABEL,
+    REFERENCES,
+    TABLE_METRICS,
+    Experiment,
+    Job,
+    Sweep,
+    SweepPlan,
+    Variant,
+    _lookup,
+    _num,
+    _reference_groups,
+    canon,
+    read_sweep,
+)
+
+
+# --------------------------------------------------------------------------------------------
+# table cells
+# --------------------------------------------------------------------------------------------
+def _seed_list(jobs: list[Job]) -> str:
+    seeds = sorted(j.seed for j in jobs if j.seed is not None)
+    unknown = sum(1 for j in jobs if j.seed is None)
+    text = ",".join(str(s) for s in seeds)
+    return text + (f"{',' if text else ''}{unknown}x ?" if unknown else "")
+
+
+def _seeds_word(jobs: list[Job]) -> str:
+    return "seed" if len(jobs) == 1 else "seeds"
+
+
+def _runs_cell(variant: Variant, plan: SweepPlan | None) -> tuple[str, str]:
+    ok = variant.ok_jobs
+    bad = [j for j in variant.jobs if not j.ok]
+    of = f" of {len(plan.seeds)}" if plan and plan.seeds and not variant.origin else ""
+    ok_cell = f"{len(ok)}{of}" + (f" ({_seeds_word(ok)} {_seed_list(ok)})" if ok else "")
+    if not bad:
+        return ok_cell, "0"
+    kinds = {}
+    for job in bad:
+        kinds.setdefault(job.status, []).append(job)
+    bad_cell = "; ".join(f"{len(js)} {status} ({_seeds_word(js)} {_seed_list(js)})" for status, js in kinds.items())
+    return ok_cell, f"**{bad_cell}**"
+
+
+# --------------------------------------------------------------------------------------------
+# the report
+# --------------------------------------------------------------------------------------------
+# claims of a direction only (E1, E2, E3): "clearly no effect" is an interval inside ±half of this
+NO_EFFECT_DIRECTIONAL = 0.10
+
+
+DEFINITIONS = f"""\
+## Definitions
+
+- **Job status.** *ok*: the folder has `summary.json` and the run reached its planned frames
+  (`train.total_decisions // (train.num_envs * scenario.decisions_per_frame)`); *incomplete*: a
+  `summary.json` of a run stopped early (signal; its checkpoint is `last.pt`); *failed*: a folder
+  with content but no `summary.json` (the last line of `error.txt` is shown; a job still running
+  looks the same); *not started*: an empty folder. Only ok runs enter any number.
+- **Variant.** The jobs with the same overrides (`.hydra/overrides.yaml`, else parsed from the
+  Hydra folder name `N_key=value,...`), leaving out {", ".join(f"`{k}`" for k in IGNORED_OVERRIDES)}
+  and every key starting with {", ".join(f"`{p}`" for p in IGNORED_PREFIXES)} (Hydra's own settings,
+  launchers, budget presets, loggers); values are compared as numbers where they are numbers. The
+  variant's ok seeds are its replicates. A variant listed in `multirun.yaml` (the sweep's plan) or
+  in SPEC 10 without any job folder is listed as missing.
+- **Final-window mean (one run).** The mean of a `train/` column of `metrics.csv` over its last
+  w = max(1, floor(T/10)) rows (T frames): the same window as `summary.json`'s
+  `last_frames_reward`. Training frames carry exploration noise.
+- **Final eval (one run).** `summary.json`'s `final_eval`: the deterministic policy on the held-out
+  scenarios after training. The references are `summary.json`'s `heuristic_policy_eval` and
+  `random_policy_eval` on the same held-out scenarios (evaluations, not training windows; the same
+  rows stand in both tables). A reference absent from every summary is "missing".
+- **Across seeds.** For the n ok runs of a variant: the mean x̄, the sample standard deviation s
+  (n-1 in the denominator) and the {LEVEL:.0%} interval x̄ ± t(0.975, n-1)·s/sqrt(n) (Student t),
+  printed as `x̄ ± half-width`. n = 1: the interval is undefined and said so. No ok run:
+  "{MISSING}", and no number is printed. Curves: at every frame the mean over the ok runs with the
+  same t band (where n >= 2); x-axis = frame.
+- **Relative effect of A over B.** e = (ā - b̄)/|b̄|. Dividing by |b̄| keeps the sign of ā - b̄,
+  so e > 0 means A's value is larger also when rewards are negative (e = +0.08: A's mean reward
+  lies 8% of |b̄| above B's; with negative rewards that is an 8% smaller penalty). Interval
+  (Welch-style, no bootstrap): e ± t(0.975, ν)·sqrt(v_A + v_B) with the first-order delta method
+  for ā/b̄, v_A = s_A²/(n_A·b̄²), v_B = ā²·s_B²/(n_B·b̄⁴), and the Welch-Satterthwaite degrees of
+  freedom ν = (v_A + v_B)² / (v_A²/(n_A-1) + v_B²/(n_B-1)); it needs n_A, n_B >= 2.
+- **Trend** (E1, E2). The OLS slope of the runs' values (one point per ok run, seeds pooled)
+  against x (E1: alpha; E2: log10 R_min), with the interval slope ± t(0.975, n-2)·SE; beside it
+  Spearman's rank correlation ρ of the variant means with x (descriptive, no interval).
+- **Verdict.** *reproduced*: the {LEVEL:.0%} interval excludes 0 on the claimed side; *not
+  reproduced*: it excludes 0 on the other side, or it lies inside (-c/2, +c/2), a clearly
+  smaller effect than claimed; c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
+  direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3: of the relative effect; E1, E2: of the
+  mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
+  the interval is undefined or a variant it needs has no ok run. The verdict is taken on the
+  training final window (the paper's figures are training curves); the final eval's is given
+  beside it.
+"""
+
+
+@dataclass
+class Claim:
+    text: str
+    lines: list[str]
+    verdict: str
+
+
+def _pairwise_claim(
+    variants: list[Variant], exp: Experiment, a_value, b_values, text: str, size: float | None
+) -> Claim:
+    factor = exp.factors[0]
+    contexts: dict[tuple, dict[str, Variant]] = {}
+    for variant in variants:
+        context = tuple((k, v) for k, v in variant.key if k not in exp.override_keys)
+        contexts.setdefault(context, {})[canon(variant.factor_values.get(factor))] = variant
+    lines, verdicts = [], []
+    for context, by_value in contexts.items():
+        a = by_value.get(canon(a_value))
+        prefix = f"[{', '.join(f'{k}={v}' for k, v in context)}] " if len(contexts) > 1 else ""
+        for b_value in b_values:
+            b = by_value.get(canon(b_value))
+            name = f"{prefix}{a_value} over {b_value}"
+            if a is None or b is None or not a.ok_jobs or not b.ok_jobs:
+                lines.append(
+                    f"- {name}: no ok runs of {a_value if a is None or not a.ok_jobs else b_value}: **inconclusive**"
+                )
+                verdicts.append("inconclusive")
+                continue
+            parts = []
+            for source, label in (("final_window", "training final window"), ("final_eval", "final eval")):
+                eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
+                word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2)
+                if source == "final_window":
+                    verdicts.append(word)
+                interval = (
+                    f"[{fmt_pct(eff.lo)}, {fmt_pct(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
+                    if eff.lo is not None
+                    else f"interval undefined ({eff.note})"
+                )
+                inside = ""
+                if size is not None and eff.lo is not None:
+                    inside = (
+                        f"; the paper's {fmt_pct(size)} {'lies' if eff.lo <= size <= eff.hi else 'does not lie'} inside"
+                    )
+                parts.append(
+                    f"{label}: e = {fmt_pct(eff.value)} {interval} (n = {eff.n[0]} vs {eff.n[1]}){inside}: **{word}**"
+                )
+            lines.append(f"- {name} (reward): " + "; ".join(parts))
+    overall = _overall(verdicts)
+    return Claim(text, lines, overall)
+
+
+def _overall(verdicts: list[str]) -> str:
+    if not verdicts:
+        return "inconclusive"
+    if "not reproduced" in verdicts:
+        return "not reproduced"
+    if all(v == "reproduced" for v in verdicts):
+        return "reproduced"
+    return "inconclusive"
+
+
+def _trend_claim(
+    variants: list[Variant], exp: Experiment, metric: str, direction: int, text: str, log_x: bool
+) -> Claim:
+    factor = exp.factors[0]
+    lines, verdicts = [], []
+    contexts: dict[tuple, list[Variant]] = {}
+    for variant in variants:
+        context = tuple((k, v) for k, v in variant.key if k not in exp.override_keys)
+        contexts.setdefault(context, []).append(variant)
+    unit = METRIC_LABEL[metric] + (" per decade of R_min" if log_x else " per unit alpha")
+    for context, group in contexts.items():
+        prefix = f"[{', '.join(f'{k}={v}' for k, v in context)}] " if len(contexts) > 1 else ""
+        parts = []
+        for source, label in (("final_window", "training final window"), ("final_eval", "final eval")):
+            xs, ys, mx, my, skipped = [], [], [], [], 0
+            for variant in group:
+                x = _num(variant.factor_values.get(factor))
+                values = variant.values(source, metric)
+                if x is None or not values:
+                    continue
+                if log_x and x <= 0:
+                    skipped += 1
+                    continue
+                x = math.log10(x) if log_x else x
+                xs += [x] * len(values)
+                ys += values
+                mx.append(x)
+                my.append(sum(values) / len(values))
+            eff = slope_ci(xs, ys)
+            margin = None  # "clearly no effect": the fitted change over the swept range within ±5% of mean |y|
+            if xs and max(xs) > min(xs) and any(ys):
+                margin = NO_EFFECT_DIRECTIONAL / 2 * (sum(abs(v) for v in ys) / len(ys)) / (max(xs) - min(xs))
+            word = verdict(eff.lo, eff.hi, direction, margin)
+            if source == "final_window":
+                verdicts.append(word)
+            rho = spearman(mx, my)
+            interval = f"[{fmt(eff.lo)}, {fmt(eff.hi)}]" if eff.lo is not None else f"interval undefined ({eff.note})"
+            note = f"; {skipped} variant(s) with R_min <= 0 left out" if skipped else ""
+            parts.append(
+                f"{label}: slope = {fmt(eff.value)} {interval} {unit} (n = {len(ys)} runs, "
+                f"{len(mx)} variants), Spearman ρ of the means = {fmt(rho, 3) if rho is not None else 'undefined'}"
+                f"{note}: **{word}**"
+            )
+        lines.append(f"- {prefix}" + "; ".join(parts))
+    return Claim(text, lines, _overall(verdicts))
+
+
+def claims_for(exp: Experiment, variants: list[Variant]) -> list[Claim]:
+    if exp.name == "motion":
+        return [
+            _pairwise_claim(
+                variants,
+                exp,
+                "constant_acceleration",
+                ["constant_velocity"],
+                "Constant acceleration gives about +8% reward over constant velocity (E6).",
+                0.08,
+            )
+        ]
+    if exp.name == "comp":
+        return [_pairwise_claim(variants, exp, True, [False], "CoMP gives about +12% reward over non-CoMP (E4).", 0.12)]
+    if exp.name == "algorithms":
+        return [
+            _pairwise_claim(
+                variants,
+                exp,
+                "modified",
+                ["maddpg", "dec_maddpg", "ddpg"],
+                "The proposed (modified) MADDPG earns more reward than MADDPG, dec-MADDPG and DDPG (E3).",
+                None,
+            )
+        ]
+    if exp.name == "min_rate_sweep":
+        return [
+            _trend_claim(variants, exp, "total_rate_mbps", -1, "The total rate falls as R_min rises (E2).", log_x=True)
+        ]
+    if exp.name == "alpha_sweep":
+        return [_trend_claim(variants, exp, "total_power_w", +1, "The power rises with alpha (E1).", log_x=False)]
+    return []
+
+
+def _table(variants: list[Variant], source: str, plan: SweepPlan | None) -> list[str]:
+    head = ["variant", "ok runs", "failed / not started"] + [METRIC_LABEL[m] for m in TABLE_METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for variant in variants:
+        ok_cell, bad_cell = _runs_cell(variant, plan)
+        n_ok = len(variant.ok_jobs)
+        if n_ok:
+            cells = [fmt_estimate(variant.estimate(source, m), n_ok) for m in TABLE_METRICS]
+        else:
+            cells = [MISSING] * len(TABLE_METRICS)
+        lines.append("| " + " | ".join([variant.label, ok_cell, bad_cell, *cells]) + " |")
+    groups = _reference_groups(variants)
+    for ref in REFERENCES:
+        if len(groups) <= 1:
+            jobs = next(iter(groups.values()), [])
+            lines.append(_reference_row(f"*{ref} policy (reference, eval)*", jobs, ref))
+        else:
+            for variant in variants:
+                lines.append(
+                    _reference_row(f"*{ref} policy (reference, eval) @ {variant.label}*", variant.ok_jobs, ref)
+                )
+    return lines
+
+
+def _reference_row(label: str, jobs: list[Job], ref: str) -> str:
+    blocks = [j.references.get(ref) for j in jobs if j.references.get(ref)]
+    if not blocks:
+        cells = [MISSING] * len(TABLE_METRICS)
+        count = "0"
+    else:
+        cells = [fmt_estimate(mean_ci(b.get(m) for b in blocks), len(blocks)) for m in TABLE_METRICS]
+        count = f"{len(blocks)} (from the runs' summaries)"
+    return "| " + " | ".join([label, count, "", *cells]) + " |"
+
+
+def _figure_links(paths: list[Path], root: Path) -> list[str]:
+    pngs = [p for p in paths if p.suffix == ".png"]
+    out = []
+    for png in pngs:
+        rel = png.relative_to(root).as_posix()
+        out.append(f"![{png.stem}]({rel})  ")
+        out.append(f"[{png.stem}.pdf]({png.with_suffix('.pdf').relative_to(root).as_posix()})")
+        out.append("")
+    return out
+
+
+def _setting_notes(exp: Experiment, variants: list[Variant]) -> list[str]:
+    notes = []
+    for path, wanted in exp.spec_setting.items():
+        seen = {canon(_lookup(j.config, path)) for v in variants for j in v.ok_jobs if j.config}
+        if seen and seen != {canon(wanted)}:
+            notes.append(
+                f"Note: SPEC 10 runs this at {path}={canon(wanted)}; these runs have {', '.join(sorted(seen))}."
+            )
+    return notes + [""] if notes else notes
+
+
+def _budget_line(variants: list[Variant]) -> str:
+    frames = sorted({j.summary.get("frames") for v in variants for j in v.ok_jobs if j.summary} - {None})
+    decisions = sorted({j.summary.get("decisions") for v in variants for j in v.ok_jobs if j.summary} - {None})
+    if not frames:
+        return ""
+    return f"Ok runs: {', '.join(map(str, frames))} frames, {', '.join(map(str, decisions))} decisions each."
+
+
+def _pick_trajectory_job(sweep: Sweep) -> tuple[Job, Variant] | None:
+    """The first variant's (in report order) lowest-seed ok run with a final checkpoint."""
+    for variants in sweep.variants.values():
+        for variant in variants:
+            for job in sorted(variant.ok_jobs, key=lambda j: (j.seed is None, j.seed or 0)):
+                if (job.path / "checkpoints" / "final.pt").exists():
+                    return job, variant
+    return None
+
+
+def build_report(
+    root: str | Path,
+    trajectory: bool = True,
+    trajectory_frames: int | None = None,
+    trajectory_run: str | Path | None = None,
+) -> Path:
+    """Read the sweep under ``root``; write its figures (PNG and PDF) and report.md there."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root} is not a folder")
+    sweep = read_sweep(root)
+    md = [f"# Sweep report: `{root.name}`", ""]
+    md.append(f"Folder `{root}`: {len(sweep.jobs)} job folder(s); " + _status_counts(sweep.jobs) + ".")
+    if sweep.plan:
+        planned = len(sweep.plan.variants) if sweep.plan.variants is not None else "?"
+        seeds = len(sweep.plan.seeds) if sweep.plan.seeds else "?"
+        md.append(f"Planned in multirun.yaml: {planned} variant(s) x {seeds} seed(s).")
+    md += ["", DEFINITIONS]
+
+    all_verdicts = []
+    for name, variants in sweep.variants.items():
+        exp = EXPERIMENTS.get(name)
+        heading = f"{exp.id}: {exp.title} (`{name}`)" if exp else f"Experiment `{name}` (not one of SPEC 10's: generic)"
+        md += [f"## {heading}", ""]
+        if exp:
+            md += _setting_notes(exp, variants)
+        if variants and variants[0].common:
+            md += [
+                "Overrides shared by all its variants: " + ", ".join(f"`{k}={v}`" for k, v in variants[0].common),
+                "",
+            ]
+        budget = _budget_line(variants)
+        if budget:
+            md += [budget, ""]
+        for source, title in (("final_window", "Training, final-window mean"), ("final_eval", "Final eval")):
+            md += [f"### {title} ± 95% CI over seeds", ""]
+            md += _table(variants, source, sweep.plan)
+            md.append("")
+        bad = [j for v in variants for j in v.jobs if not j.ok]
+        if bad:
+            md += ["Runs not used:", ""]
+            md += [f"- `{j.path.relative_to(root).as_posix()}` (seed {j.seed}): {j.status}; {j.note}" for j in bad]
+            md.append("")
+        if exp:
+            claims = claims_for(exp, variants)
+            for claim in claims:
+                md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**", ""] + claim.lines + [""]
+                all_verdicts.append((exp.id, claim.text, claim.verdict))
+        paths = _figures(exp, name, variants, root)
+        md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
+
+    if sweep.unidentified:
+        md += ["## Job folders whose variant is unknown", ""]
+        md += ["No overrides.yaml and no Hydra folder name to read the overrides from; not counted anywhere.", ""]
+        md += [f"- `{j.path.relative_to(root).as_posix() or '.'}`: {j.status}; {j.note}" for j in sweep.unidentified]
+        md.append("")
+
+    md += _trajectory_section(sweep, root, trajectory, trajectory_frames, trajectory_run)
+    if all_verdicts:
+        md += ["## Claims at a glance", "", "| experiment | claim | verdict |", "|---|---|---|"]
+        md += [f"| {e} | {t} | **{v}** |" for e, t, v in all_verdicts]
+        md.append("")
+    md += _runs_table(sweep, root)
+    out = root / "report.md"
+    out.write_text("\n".join(md) + "\n")
+    return out
+
+
+def _status_counts(jobs: list[Job]) -> str:
+    counts: dict[str, int] = {}
+    for job in jobs:
+        counts[job.status] = counts.get(job.status, 0) + 1
+    return ", ".join(f"{n} {s}" for s, n in sorted(counts.items())) or "none"
+
+
+def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, chosen) -> list[str]:
+    md = ["## E7: UAV trajectories and user tracks of a trained policy", ""]
+    if not enabled:
+        return md + ["Not drawn (--no-trajectory).", ""]
+    if chosen is not None:
+        chosen = Path(chosen)
+        checkpoint = chosen if chosen.suffix == ".pt" else chosen / "checkpoints" / "final.pt"
+        label = where = str(chosen)
+    else:
+        picked = _pick_trajectory_job(sweep)
+        if picked is None:
+            return md + ["Not drawn: no ok run with `checkpoints/final.pt`.", ""]
+        job, variant = picked
+        checkpoint = job.path / "checkpoints" / "final.pt"
+        where = job.path.relative_to(root).as_posix() or "."
+        label = f"{variant.experiment}: {variant.label}, seed {job.seed}"
+    try:
+        traj = rollout_trajectories(checkpoint, frames)
+    except Exception as err:  # noqa: BLE001 - the report goes on and says why
+        return md + [f"Not drawn: the rollout of `{checkpoint}` failed: {type(err).__name__}: {err}", ""]
+    short = label if len(label) <= 80 else label[:77] + "..."
+    title = f"E7: {traj['algo']} policy, {short}\n{traj['frames']} frames, deterministic, env seed {traj['seed']}"
+    paths = figure_trajectories(traj, root, "e7_trajectories", title)
+    md.append(
+        f"Run `{where}` ({label}): its `checkpoints/final.pt` (`uavvlc.train.load_policy`), rolled out "
+        f"deterministically for {traj['frames']} frames on one held-out scenario "
+        f"(env seed = `train.eval_seed` = {traj['seed']}); "
+        "circles: start, triangles: end of the UAVs; grey: user tracks (x: end)."
+    )
+    md.append("")
+    return md + _figure_links(paths, root)
+
+
+def _runs_table(sweep: Sweep, root: Path) -> list[str]:
+    md = ["## All job folders", "", "| folder | experiment | seed | status | note |", "|---|---|---|---|---|"]
+    for job in sweep.jobs:
+        rel = job.path.relative_to(root).as_posix() or "."
+        seed = job.seed if job.seed is not None else "?"
+        md.append(f"| `{rel}` | {job.experiment or '-'} | {seed} | {job.status} | {job.note} |")
+    md.append("")
+    return md
+
+
+# --------------------------------------------------------------------------------------------
+# the command line
+# --------------------------------------------------------------------------------------------
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="uavvlc-report", description="Figures (PNG, PDF) and report.md of a sweep folder of uavvlc.train runs."
+    )
+    parser.add_argument("sweep", type=Path, help="a Hydra multirun sweep folder (or one run folder)")
+    parser.add_argument("--no-trajectory", action="store_true", help="skip E7's rollout of a trained policy")
+    parser.add_argument(
+        "--trajectory-frames",
+        type=int,
+        default=None,
+        help=f"frames of E7's rollout (default: one episode, at most {TRAJECTORY_DECISIONS} decisions)",
+    )
+    parser.add_argument("--trajectory-run", type=Path, default=None, help="E7's run folder or checkpoint")
+    args = parser.parse_args(argv)
+    try:
+        path = build_report(args.sweep, not args.no_trajectory, args.trajectory_frames, args.trajectory_run)
+    except FileNotFoundError as err:
+        raise SystemExit(str(err)) from None
+    text = path.read_text()
+    figures = sorted(p.name for p in path.parent.glob("*.png") if f"]({p.name})" in text)
+    print(f"wrote {path} and {len(figures)} figure(s) (PNG and PDF): {', '.join(figures)}")

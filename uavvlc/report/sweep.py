@@ -1,0 +1,582 @@
+"""Reading a Hydra sweep folder: the experiments of SPEC 10, job folders (overrides, config,
+metrics.csv, summary.json), their status, and their grouping into variants.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from uavvlc.report.stats import Estimate, mean_ci
+
+TABLE_METRICS = ("reward", "total_rate_mbps", "total_power_w", "outage")
+
+
+ALL_METRICS = (
+    "reward",
+    "global_reward",
+    "total_rate_mbps",
+    "total_power_w",
+    "outage",
+    "served_users",
+    "comp_users",
+    "boundary_hits",
+)
+
+
+METRIC_LABEL = {
+    "reward": "reward",
+    "global_reward": "global reward",
+    "total_rate_mbps": "total rate (Mb/s)",
+    "total_power_w": "power (W)",
+    "outage": "outage",
+    "served_users": "served users",
+    "comp_users": "CoMP users",
+    "boundary_hits": "boundary hits",
+}
+
+
+REFERENCES = {"heuristic": "heuristic_policy_eval", "random": "random_policy_eval"}
+
+
+# --------------------------------------------------------------------------------------------
+# the experiments of SPEC 10
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Experiment:
+    id: str
+    name: str
+    title: str
+    factors: tuple[str, ...]  # resolved-config paths that tell the variants apart
+    override_keys: tuple[str, ...]  # override keys that set them
+    spec_values: dict = field(default_factory=dict)  # factor path -> the values SPEC 10 lists
+    spec_setting: dict = field(default_factory=dict)  # config path -> SPEC 10's fixed value
+
+
+EXPERIMENTS = {
+    "alpha_sweep": Experiment(
+        "E1",
+        "alpha_sweep",
+        "reward, rate and power convergence over alpha",
+        ("scenario.alpha",),
+        ("scenario.alpha",),
+        {"scenario.alpha": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]},
+    ),
+    "min_rate_sweep": Experiment(
+        "E2",
+        "min_rate_sweep",
+        "total rate against the minimum rate R_min",
+        ("scenario.min_user_rate",),
+        ("scenario.min_user_rate",),
+    ),
+    "algorithms": Experiment(
+        "E3",
+        "algorithms",
+        "modified MADDPG against MADDPG, dec-MADDPG and DDPG",
+        ("algo.name",),
+        ("algo", "algo.name"),
+        {"algo.name": ["modified", "maddpg", "dec_maddpg", "ddpg"]},
+    ),
+    "comp": Experiment(
+        "E4",
+        "comp",
+        "CoMP against non-CoMP",
+        ("scenario.comp",),
+        ("scenario.comp",),
+        {"scenario.comp": [True, False]},
+        {"scenario.num_uavs": 5, "scenario.num_users": 15},
+    ),
+    "grid": Experiment(
+        "E5",
+        "grid",
+        "rate against power over F, M, alpha and CoMP",
+        ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
+        ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
+    ),
+    "motion": Experiment(
+        "E6",
+        "motion",
+        "constant acceleration against constant velocity",
+        ("scenario.motion",),
+        ("scenario.motion",),
+        {"scenario.motion": ["constant_acceleration", "constant_velocity"]},
+        {"scenario.alpha": 0.8},
+    ),
+}
+
+
+GENERIC = "generic"
+
+
+# override keys that do not make a variant: the replicate, the experiment itself, the budget
+# preset, Hydra's own settings (hydra.*, hydra/launcher=...), and settings without effect on results
+IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads")
+
+
+IGNORED_PREFIXES = ("hydra", "budget.", "logger")
+
+
+def _ignored(key: str) -> bool:
+    return key in IGNORED_OVERRIDES or key.startswith(IGNORED_PREFIXES)
+
+
+# --------------------------------------------------------------------------------------------
+# reading a sweep
+# --------------------------------------------------------------------------------------------
+def canon(value) -> str:
+    """One spelling per value: numbers as %.12g, booleans true/false, the rest as text."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return format(float(value), ".12g")
+    if value is None:
+        return "null"
+    if not isinstance(value, str):
+        return json.dumps(value, sort_keys=True)
+    text = value.strip()
+    if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"":
+        return text[1:-1]
+    if text.lower() in ("true", "false"):
+        return text.lower()
+    if text.lower() in ("null", "none", "~"):
+        return "null"
+    try:
+        return format(float(text), ".12g")
+    except ValueError:
+        return text
+
+
+def parse_override(text: str) -> tuple[str, str]:
+    """``+key=value`` -> (key, value); a deletion ``~key`` keeps its tilde."""
+    text = str(text).strip()
+    if text.startswith("~"):
+        return text, ""
+    key, _, value = text.partition("=")
+    return key.lstrip("+"), value
+
+
+def _split_top(text: str) -> list[str]:
+    """Split at commas outside brackets and quotes."""
+    parts, depth, quote, start = [], 0, None, 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return [p.strip() for p in parts]
+
+
+def expand_sweep_value(value) -> list[str] | None:
+    """The canonical values a Hydra sweep value stands for (None: a form this reader does not expand)."""
+    if not isinstance(value, str):
+        return [canon(value)]
+    text = value.strip()
+    call = re.fullmatch(r"(\w+)\((.*)\)", text)
+    if call:
+        fn, args = call.group(1), _split_top(call.group(2))
+        if fn == "choice":
+            return [canon(a) for a in args]
+        if fn == "range":
+            try:
+                nums = [float(a.split("=")[-1]) for a in args]
+            except ValueError:
+                return None
+            start, stop, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (*nums[:2], nums[2] if len(nums) > 2 else 1)
+            if step == 0:
+                return None
+            count = max(0, math.ceil((stop - start) / step - 1e-9))
+            return [canon(start + i * step) for i in range(count)]
+        return None
+    return [canon(p) for p in _split_top(text)]
+
+
+@dataclass
+class Job:
+    path: Path
+    status: str  # ok | incomplete | failed | not started
+    note: str = ""
+    overrides: list[str] | None = None
+    overrides_from: str = ""
+    config: dict | None = None
+    experiment: str | None = None
+    seed: int | None = None
+    key: tuple | None = None  # the variant: sorted (override key, canonical value) pairs
+    curves: dict[str, np.ndarray] = field(default_factory=dict)
+    summary: dict | None = None
+    final_window: dict[str, float] = field(default_factory=dict)
+    final_eval: dict[str, float] = field(default_factory=dict)
+    references: dict[str, dict | None] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def _read_yaml(path: Path):
+    try:
+        return yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+
+
+def _lookup(cfg: dict | None, dotted: str):
+    node = cfg
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def read_metrics(path: Path) -> dict[str, np.ndarray]:
+    """metrics.csv as float columns (empty cells: NaN)."""
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        return {}
+    columns = {}
+    for name in rows[0]:
+        values = []
+        for row in rows:
+            cell = row.get(name)
+            try:
+                values.append(float(cell) if cell not in (None, "") else math.nan)
+            except ValueError:
+                values.append(math.nan)
+        columns[name] = np.asarray(values, dtype=float)
+    return columns
+
+
+def final_window_means(curves: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per train/ metric: the mean over the last max(1, T // 10) rows (T rows)."""
+    out = {}
+    for metric in ALL_METRICS:
+        column = curves.get(f"train/{metric}")
+        if column is None or len(column) == 0:
+            continue
+        window = column[-max(1, len(column) // 10) :]
+        window = window[np.isfinite(window)]
+        if len(window):
+            out[metric] = float(window.mean())
+    return out
+
+
+def _clean_eval(block) -> dict[str, float]:
+    if not isinstance(block, dict):
+        return {}
+    out = {}
+    for key, value in block.items():
+        if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+            out[key] = float(value)
+    return out
+
+
+def _folder_overrides(name: str) -> list[str] | None:
+    """Overrides from a Hydra job folder name ``N_k=v,k=v`` (the default sweep subdir)."""
+    match = re.fullmatch(r"\d+_(.+)", name)
+    if not match:
+        return None
+    parts = re.split(r",(?=[+~]*[\w./@-]+=)", match.group(1))
+    return parts if all("=" in p for p in parts) else None
+
+
+def _expected_frames(cfg: dict | None) -> int | None:
+    total = _lookup(cfg, "train.total_decisions")
+    envs = _lookup(cfg, "train.num_envs")
+    per_frame = _lookup(cfg, "scenario.decisions_per_frame")
+    if not all(isinstance(v, int) and v > 0 for v in (total, envs, per_frame)):
+        return None
+    return max(1, total // (envs * per_frame))
+
+
+def load_job(path: Path) -> Job:
+    files = [p for p in path.rglob("*") if p.is_file()]
+    job = Job(path=path, status="failed")
+    overrides = _read_yaml(path / ".hydra" / "overrides.yaml")
+    if isinstance(overrides, list):
+        job.overrides, job.overrides_from = [str(o) for o in overrides], ".hydra/overrides.yaml"
+    else:
+        from_name = _folder_overrides(path.name)
+        if from_name is not None:
+            job.overrides, job.overrides_from = from_name, "folder name"
+    for candidate in (path / "config.yaml", path / ".hydra" / "config.yaml"):
+        cfg = _read_yaml(candidate) if candidate.exists() else None
+        if isinstance(cfg, dict):
+            job.config = cfg
+            break
+    parsed = [parse_override(o) for o in job.overrides or []]
+    experiment = _lookup(job.config, "experiment")
+    if not experiment:
+        experiment = next((v for k, v in parsed if k == "experiment"), None)
+    job.experiment = str(experiment) if experiment else None
+    seed = _lookup(job.config, "seed")
+    if seed is None:
+        seed = next((v for k, v in parsed if k == "seed"), None)
+    try:
+        job.seed = int(float(seed)) if seed is not None else None
+    except ValueError:
+        job.seed = None
+    if job.overrides is not None:
+        job.key = tuple(sorted((k, canon(v)) for k, v in parsed if not _ignored(k)))
+
+    if not files:
+        job.status, job.note = "not started", "empty folder"
+        return job
+    summary_path = path / "summary.json"
+    if summary_path.exists():
+        try:
+            job.summary = json.loads(summary_path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            job.note = f"unreadable summary.json ({err})"
+            return job
+    if (path / "metrics.csv").exists():
+        try:
+            job.curves = read_metrics(path / "metrics.csv")
+        except (OSError, csv.Error) as err:
+            job.note = f"unreadable metrics.csv ({err})"
+    if job.summary is None:
+        error = path / "error.txt"
+        if error.exists():
+            lines = [line.strip() for line in error.read_text(errors="replace").splitlines() if line.strip()]
+            job.note = f"error.txt: {lines[-1] if lines else '(empty)'}"
+        else:
+            job.note = "no summary.json (failed, killed, or still running)"
+        return job
+    frames, expected = job.summary.get("frames"), _expected_frames(job.config)
+    if str(job.summary.get("checkpoint", "")).endswith("last.pt") or (
+        expected is not None and isinstance(frames, int) and frames < expected
+    ):
+        job.status, job.note = "incomplete", f"stopped early: {frames} of {expected or '?'} frames"
+        return job
+    job.status = "ok"
+    job.final_window = final_window_means(job.curves)
+    if "reward" not in job.final_window and isinstance(job.summary.get("last_frames_reward"), int | float):
+        job.final_window["reward"] = float(job.summary["last_frames_reward"])  # the same window
+    job.final_eval = _clean_eval(job.summary.get("final_eval"))
+    job.references = {name: _clean_eval(job.summary.get(key)) or None for name, key in REFERENCES.items()}
+    return job
+
+
+def _natural(path: Path):
+    """Hydra's job folders in job order: 2_... before 10_..."""
+    match = re.match(r"(\d+)", path.name)
+    return (0, int(match.group(1)), path.name) if match else (1, 0, path.name)
+
+
+_JOB_MARKERS = {"summary.json", "metrics.csv", "config.yaml", "error.txt", ".hydra", "checkpoints"}
+
+
+def find_job_folders(sweep: Path) -> list[Path]:
+    """Job folders under ``sweep`` (or ``sweep`` itself when it is one run's folder); empty ones too."""
+    if any((sweep / m).exists() for m in ("summary.json", "metrics.csv", ".hydra")):
+        return [sweep]
+    jobs: list[Path] = []
+
+    def walk(folder: Path, depth: int) -> None:
+        for child in sorted(folder.iterdir(), key=_natural):
+            if not child.is_dir() or child.name.startswith("."):
+                continue
+            names = {p.name for p in child.iterdir()}
+            if names & _JOB_MARKERS or not names:
+                jobs.append(child)
+            elif depth < 3:
+                walk(child, depth + 1)
+
+    walk(sweep, 0)
+    return jobs
+
+
+@dataclass
+class SweepPlan:
+    """What multirun.yaml says the sweep was meant to run."""
+
+    experiment: str | None
+    variants: list[tuple] | None  # None: not expandable
+    seeds: list[int] | None
+
+
+def read_plan(sweep: Path) -> SweepPlan | None:
+    data = _read_yaml(sweep / "multirun.yaml")
+    if not isinstance(data, dict):
+        return None
+    hydra_cfg = data.get("hydra") or {}
+    dims: dict[str, list[str] | None] = {}
+    params = _lookup(hydra_cfg, "sweeper.params") or {}
+    for key, value in params.items() if isinstance(params, dict) else []:
+        dims[parse_override(f"{key}=")[0]] = expand_sweep_value(value)
+    for text in _lookup(hydra_cfg, "overrides.task") or []:  # the command line wins over sweeper.params
+        key, value = parse_override(text)
+        dims[key] = expand_sweep_value(value)
+    experiment = data.get("experiment") or (dims.get("experiment") or [None])[0]
+    seeds = None
+    if dims.get("seed"):
+        try:
+            seeds = [int(float(s)) for s in dims["seed"]]
+        except ValueError:
+            seeds = None
+    kept = {k: v for k, v in dims.items() if not _ignored(k)}
+    variants = None
+    if all(v is not None for v in kept.values()):
+        names = sorted(kept)
+        variants = [tuple(zip(names, combo, strict=True)) for combo in itertools.product(*(kept[n] for n in names))]
+    return SweepPlan(str(experiment) if experiment else None, variants, seeds)
+
+
+@dataclass
+class Variant:
+    key: tuple
+    experiment: str
+    jobs: list[Job] = field(default_factory=list)
+    origin: str = ""  # why a variant without jobs is listed
+    factor_values: dict = field(default_factory=dict)
+    common: tuple = ()  # overrides every variant of the experiment shares (said once, not per row)
+
+    @property
+    def label(self) -> str:
+        shown = [(k, v) for k, v in self.key if (k, v) not in self.common]
+        text = ", ".join(f"{k}={v}" for k, v in shown) if shown else "(the common overrides only)"
+        return f"{text} ({self.origin})" if self.origin else text
+
+    @property
+    def ok_jobs(self) -> list[Job]:
+        return [j for j in self.jobs if j.ok]
+
+    def estimate(self, source: str, metric: str) -> Estimate:
+        return mean_ci(getattr(j, source).get(metric) for j in self.ok_jobs)
+
+    def values(self, source: str, metric: str) -> list[float]:
+        return [getattr(j, source)[metric] for j in self.ok_jobs if metric in getattr(j, source)]
+
+
+def _factor_from_key(key: tuple, exp: Experiment, factor: str):
+    names = {factor} | ({"algo", "algo.name"} if factor == "algo.name" else set())
+    for k, v in key:
+        if k in names:
+            return _typed(v)
+    return None
+
+
+def _typed(text: str):
+    text = canon(text)
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+@dataclass
+class Sweep:
+    root: Path
+    jobs: list[Job]
+    plan: SweepPlan | None
+    variants: dict[str, list[Variant]]  # experiment name (or GENERIC:<name>) -> variants
+    unidentified: list[Job]
+
+
+def read_sweep(root: Path) -> Sweep:
+    root = Path(root)
+    jobs = [load_job(p) for p in find_job_folders(root)]
+    plan = read_plan(root)
+    sweep_experiment = plan.experiment if plan else None
+    if sweep_experiment is None:
+        named = {j.experiment for j in jobs if j.experiment}
+        sweep_experiment = named.pop() if len(named) == 1 else None
+    groups: dict[tuple[str, tuple], Variant] = {}
+    unidentified = []
+    for job in jobs:
+        if job.key is None:
+            unidentified.append(job)
+            continue
+        experiment = job.experiment or sweep_experiment or "unnamed"
+        variant = groups.setdefault((experiment, job.key), Variant(job.key, experiment))
+        variant.jobs.append(job)
+    if plan and plan.variants is not None:
+        experiment = sweep_experiment or "unnamed"
+        for key in plan.variants:
+            if (experiment, key) not in groups and not any(k == key for _, k in groups):
+                groups[(experiment, key)] = Variant(key, experiment, origin="in multirun.yaml, no job folder")
+    by_experiment: dict[str, list[Variant]] = {}
+    for variant in groups.values():
+        by_experiment.setdefault(variant.experiment, []).append(variant)
+    for name, variants in by_experiment.items():
+        exp = EXPERIMENTS.get(name)
+        factor_keys = exp.override_keys if exp else ()
+        common = set.intersection(*(set(v.key) for v in variants)) if len(variants) > 1 else set()
+        common = tuple(sorted((k, v) for k, v in common if k not in factor_keys))
+        for variant in variants:
+            variant.common = common
+        if exp is None:
+            variants.sort(key=lambda v: v.label)
+            continue
+        for variant in variants:
+            cfg = next((j.config for j in variant.jobs if j.config), None)
+            for factor in exp.factors:
+                value = _lookup(cfg, factor) if cfg else None
+                variant.factor_values[factor] = (
+                    value if value is not None else _factor_from_key(variant.key, exp, factor)
+                )
+        for factor, listed in exp.spec_values.items():  # SPEC 10's values missing from the sweep
+            present = {canon(v.factor_values.get(factor)) for v in variants}
+            for value in listed:
+                if canon(value) not in present and len(exp.factors) == 1:
+                    item = (exp.override_keys[0] if factor == "algo.name" else factor, canon(value))
+                    key = tuple(sorted((*common, item)))
+                    variants.append(Variant(key, name, origin="listed in SPEC 10, not in this sweep", common=common))
+                    variants[-1].factor_values[factor] = value
+        variants.sort(key=lambda v: _sort_key(exp, v))
+    return Sweep(root, jobs, plan, by_experiment, unidentified)
+
+
+def _sort_key(exp: Experiment, variant: Variant):
+    parts = []
+    for factor in exp.factors:
+        value = variant.factor_values.get(factor)
+        listed = [canon(v) for v in exp.spec_values.get(factor, [])]
+        if canon(value) in listed:
+            parts.append((0, listed.index(canon(value)), ""))
+        elif isinstance(value, int | float) and not isinstance(value, bool):
+            parts.append((1, float(value), ""))
+        else:
+            parts.append((2, 0.0, str(value)))
+    return (*parts, variant.label)
+
+
+def _reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
+    """Ok jobs grouped by the setting their references ran in (scenario and held-out seeds)."""
+    groups: dict[str, list[Job]] = {}
+    for variant in variants:
+        for job in variant.ok_jobs:
+            cfg = job.config or {}
+            setting = {
+                "scenario": cfg.get("scenario"),
+                "eval": [_lookup(cfg, f"train.{k}") for k in ("eval_seed", "eval_envs", "eval_frames")],
+            }
+            groups.setdefault(json.dumps(setting, sort_keys=True, default=str), []).append(job)
+    return groups
+
+
+def _num(value) -> float | None:
+    if isinstance(value, bool) or value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
