@@ -47,13 +47,17 @@ def time_rollout(cfg: ScenarioConfig, batch: int, seconds: float, device: str) -
 
 
 def time_step(cfg: ScenarioConfig, batch: int, seconds: float, device: str) -> float:
-    """Seconds per ``env.step`` on one tensordict, without a rollout's bookkeeping and stacking."""
+    """Seconds per ``env.step`` on one tensordict, without a rollout's bookkeeping and stacking.
+
+    The tensordict is a mid-frame one (as most of a rollout's are), and its ``"next"`` entry is
+    dropped after each step, so each step sees the same input as a rollout's step would.
+    """
     env = UavVlcEnv(cfg, batch_size=batch, device=device, seed=0)
-    td = env.rand_action(env.reset())
-    env.step(td)
+    td = env.rand_action(env.step_mdp(env.step(env.rand_action(env.reset()))))
+    env.step(td).pop("next")
     steps, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
-        env.step(td)
+        env.step(td).pop("next")
         steps += 1
     return (time.perf_counter() - start) / steps
 

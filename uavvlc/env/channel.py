@@ -11,6 +11,7 @@ import math
 import torch
 
 from uavvlc.config import ChannelConfig
+from uavvlc.env.layout import float_mask
 
 
 def lambertian_gain(channel: ChannelConfig, cos_angle, distance_sq):
@@ -20,15 +21,25 @@ def lambertian_gain(channel: ChannelConfig, cos_angle, distance_sq):
     return scale * cos_angle ** (order + 1.0) / distance_sq
 
 
-def channel_gain(channel: ChannelConfig, uav_position: torch.Tensor, user_position: torch.Tensor) -> torch.Tensor:
-    """Gains ``[..., F, M]`` from UAVs ``[..., F, 3]`` to users ``[..., M, 3]``; 0 outside the FoV."""
-    # per axis rather than one [..., F, M, 3] offset: reducing a size-3 last axis is slow on CPU
-    dx, dy, dz = (uav_position[..., axis].unsqueeze(-1) - user_position[..., axis].unsqueeze(-2) for axis in range(3))
-    distance_sq = dx * dx + dy * dy + dz * dz
-    cos_angle = dz * distance_sq.rsqrt()
+def channel_gain(
+    channel: ChannelConfig, uav_position: torch.Tensor, user_position: torch.Tensor, axis: int = -1
+) -> torch.Tensor:
+    """Gains ``[..., F, M]`` from UAVs ``[..., F, 3]`` to users ``[..., M, 3]``; 0 outside the FoV.
+
+    ``axis`` is the (negative) dim of the x/y/z axis. The env passes ``axis=-2``: positions
+    ``[..., F, 3, B]`` and ``[..., M, 3, B]`` with the batch last, giving gains ``[..., F, M, B]``.
+    """
+    if axis >= 0:
+        raise ValueError(f"axis={axis}: pass a negative dim (counted from the end)")
+    # per axis rather than one [..., F, M, 3] offset: reducing a size-3 axis is slow on CPU
+    dx, dy, dz = (
+        uav_position.select(axis, i).unsqueeze(axis) - user_position.select(axis, i).unsqueeze(axis - 1)
+        for i in range(3)
+    )
+    distance_sq = dx.mul_(dx).add_(dy.mul_(dy)).add_(dz * dz)  # (dx^2 + dy^2) + dz^2, in place
+    cos_angle = distance_sq.rsqrt().mul_(dz)
     gain = lambertian_gain(channel, cos_angle, distance_sq)
-    in_view = cos_angle >= math.cos(math.radians(channel.field_of_view_deg))
-    return gain * in_view
+    return gain.mul_(float_mask(torch.ge, cos_angle, math.cos(math.radians(channel.field_of_view_deg))))
 
 
 def gain_straight_down(channel: ChannelConfig, altitude: float) -> float:

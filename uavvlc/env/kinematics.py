@@ -4,6 +4,12 @@ All functions are batched over any leading dimensions; the last dimension is the
 Confinement (a UAV put back on the boundary and losing its outward velocity, a user reflected)
 depends on where the previous slot ended, so there is no closed form over a step's slots: the
 env loops over the S slots that one step covers and calls these per slot.
+
+In a slot only the few entities that reach the boundary need a correction. The slot functions
+find them with a cheap test that never misses one (:func:`_near_rim`, the altitude bounds),
+gather those rows, apply the exact confinement (:func:`confine_uav`, :func:`reflect_users`,
+which decide who is really outside) and write them back, rather than running the correction's
+masks, ``where`` and ``cat`` over the whole batch.
 """
 
 from __future__ import annotations
@@ -14,6 +20,10 @@ import torch
 
 from uavvlc.config import ScenarioConfig
 
+# relative margin of the rim pre-test: far above the rounding of a squared distance (~1e-7
+# relative in float32), so every point with ||xy - centre|| > radius is flagged
+_RIM_MARGIN = 1e-4
+
 
 def uav_slot(
     cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor, acceleration: torch.Tensor
@@ -23,7 +33,13 @@ def uav_slot(
     vmax = cfg.max_velocity_axis
     new_velocity = (velocity + acceleration * dt).clamp(-vmax, vmax)
     new_position = position + (velocity + new_velocity) * (0.5 * dt)
-    return confine_uav(cfg, new_position, new_velocity)
+    z = new_position[..., 2]
+    maybe = _near_rim(cfg, new_position) | (z > cfg.altitude_max) | (z < cfg.altitude_min)
+    hit = torch.zeros_like(maybe)
+    rows = maybe.nonzero(as_tuple=True)
+    if rows[0].numel():  # new_position and new_velocity are ours: correct them in place
+        new_position[rows], new_velocity[rows], hit[rows] = confine_uav(cfg, new_position[rows], new_velocity[rows])
+    return new_position, new_velocity, hit
 
 
 def confine_uav(
@@ -55,6 +71,17 @@ def confine_uav(
 def user_slot(cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Advance users ``[..., M, 3]`` by one slot, reflecting those that would leave the disk."""
     position = position + velocity * cfg.slot_duration
+    rows = _near_rim(cfg, position).nonzero(as_tuple=True)
+    if rows[0].numel():
+        velocity = velocity.clone()  # the caller's tensor: not ours to write
+        position[rows], velocity[rows] = reflect_users(cfg, position[rows], velocity[rows])
+    return position, velocity
+
+
+def reflect_users(
+    cfg: ScenarioConfig, position: torch.Tensor, velocity: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Put users outside the disk on its circle and flip their outward radial velocity."""
     position_xy, radial, _, outside = _outside_disk(cfg, position)
     if not bool(outside.any()):
         return position, velocity
@@ -110,3 +137,14 @@ def _outside_disk(cfg: ScenarioConfig, position: torch.Tensor):
     radial = offset / distance.clamp_min(torch.finfo(position.dtype).tiny)
     outside = distance.squeeze(-1) > cfg.area_radius
     return position_xy, radial, distance, outside
+
+
+def _near_rim(cfg: ScenarioConfig, position: torch.Tensor) -> torch.Tensor:
+    """A superset of the points outside the disk (bool ``[...]``), from the squared distance.
+
+    ``_outside_disk`` decides with ``norm``, whose rounding differs from ``sqrt(dx^2 + dy^2)``;
+    the margin makes this test flag every point that ``norm`` puts outside.
+    """
+    dx = position[..., 0] - cfg.area_center_x
+    dy = position[..., 1] - cfg.area_center_y
+    return dx * dx + dy * dy > (cfg.area_radius * (1.0 - _RIM_MARGIN)) ** 2

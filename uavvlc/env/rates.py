@@ -1,7 +1,8 @@
 """NOMA interference, SINR, rates, outage and rewards (SPEC 5, 6; docs/model.md).
 
 Everything here is per slot and batched: gains ``[..., F, M]`` (any leading dims, e.g.
-``[B, S]``), association and power broadcastable to them.
+``[B, S]``), association and power broadcastable to them. ``dims`` names another layout of the
+link axes (the env passes ``uavvlc.env.layout.BATCH_LAST``: ``[S, F, M, B]``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 import torch
 
 from uavvlc.config import ScenarioConfig
+from uavvlc.env.layout import LINKS, LinkDims, float_mask, log2_
 
 
 @dataclass
@@ -24,68 +26,96 @@ class LinkState:
     link_rate: torch.Tensor  # b/s
 
 
-def link_state(cfg: ScenarioConfig, gain: torch.Tensor, association: torch.Tensor, power: torch.Tensor) -> LinkState:
+def link_state(
+    cfg: ScenarioConfig,
+    gain: torch.Tensor,
+    association: torch.Tensor,
+    power: torch.Tensor,
+    dims: LinkDims = LINKS,
+    served: torch.Tensor | None = None,
+) -> LinkState:
+    """Interference, SINR and rate of every link. ``association`` is bool or 0/1 floats.
+
+    ``served`` (optional, int64 ``[..., F, J]``) holds, for each UAV, users among which are all
+    that it serves (``allocation.select_links`` returns them); by default they are found here.
+    """
     ch = cfg.channel
-    mu_sq = ch.responsivity**2
-    gain_sq = gain * gain
+    association = association.to(gain.dtype)
+    heard_gain = ch.responsivity**2 * (gain * gain)  # mu^2 h^2: A^2 heard per W sent over the link
     # NOMA with SIC [D9]: m hears, over its own channel, the signals of the users of its UAV
     # whose gain is strictly larger (they are decoded after m's); weaker users' are cancelled.
     # Only served users carry power and a UAV serves at most J_K of them, so compare each user
     # with those J_K links (gathered) instead of with all M users.
-    served = _served_links(cfg, association)  # [..., F, J]
-    leading = torch.broadcast_shapes(gain.shape[:-1], served.shape[:-1])
-    served = served.expand(*leading, served.shape[-1])
-    served_gain = gain.expand(*leading, gain.shape[-1]).gather(-1, served)
-    served_power = power.expand(*leading, power.shape[-1]).gather(-1, served)
-    stronger = served_gain.unsqueeze(-2) > gain.unsqueeze(-1)  # [..., F, m, j]: h_j > h_m
-    heard = (stronger * served_power.unsqueeze(-2)).sum(-1)
-    interference_intra = mu_sq * gain_sq * heard
+    if served is None:
+        served = _served_links(cfg, association, dims)
+    if served is None:  # every user may be served: compare with all of them
+        served_gain, served_power = gain, power
+    else:
+        served_gain = _gather(gain, served, dims.user)
+        served_power = _gather(power, served, dims.user)
+    # a new axis j after the user axis m: [..., F, m, j, *batch], h_j > h_m
+    stronger = float_mask(torch.gt, served_gain.unsqueeze(dims.user - 1), gain.unsqueeze(dims.user))
+    interference_intra = heard_gain * (stronger * served_power.unsqueeze(dims.user - 1)).sum(dims.user)
     # inter-cell: every UAV that does not serve m, at its whole power, over m's channel to it
-    uav_power = power.sum(-1, keepdim=True)  # [..., F, 1]
-    leak = gain_sq * uav_power * ~association
-    interference_inter = mu_sq * (leak.sum(-2, keepdim=True) - leak).clamp_min(0.0)
+    uav_power = power.sum(dims.user, keepdim=True)  # [..., F, 1]
+    leak = heard_gain * uav_power * (1.0 - association)
+    interference_inter = torch.sub(leak.sum(dims.uav, keepdim=True), leak).clamp_min_(0.0)
     disturbance = interference_intra + ch.noise_power
     if ch.inter_cell_interference:
-        disturbance = disturbance + interference_inter
-    sinr = mu_sq * power * gain_sq / disturbance
-    link_rate = (0.5 * ch.bandwidth) * torch.log2(1.0 + sinr) * association
+        disturbance += interference_inter
+    sinr = power * heard_gain / disturbance
+    link_rate = log2_(sinr + 1.0).mul_(0.5 * ch.bandwidth) * association
     return LinkState(interference_intra, interference_inter, sinr, link_rate)
 
 
-def _served_links(cfg: ScenarioConfig, association: torch.Tensor) -> torch.Tensor:
-    """Indices ``[..., F, J]`` of a superset of each UAV's served users, J = min(J_K, M)."""
-    num_users = association.shape[-1]
-    if cfg.max_users_per_uav >= num_users:
-        return torch.arange(num_users, device=association.device).expand(association.shape)
+def _served_links(cfg: ScenarioConfig, association: torch.Tensor, dims: LinkDims) -> torch.Tensor | None:
+    """Indices ``[..., F, J]`` of a superset of each UAV's served users, J = J_K; None if J_K >= M."""
+    if cfg.max_users_per_uav >= association.shape[dims.user]:
+        return None
     # association never exceeds the cap (see allocation.associate): the top-J_K of the 0/1
     # mask hold every served user (and, when fewer are served, some unserved ones with p = 0)
-    return association.to(torch.uint8).topk(cfg.max_users_per_uav, dim=-1, sorted=False).indices
+    return association.to(torch.uint8).topk(cfg.max_users_per_uav, dim=dims.user, sorted=False).indices
 
 
-def outage_share(cfg: ScenarioConfig, user_rate: torch.Tensor) -> torch.Tensor:
+def _gather(values: torch.Tensor, index: torch.Tensor, dim: int) -> torch.Tensor:
+    """``values`` at ``index`` along ``dim`` (negative), broadcasting all other dims of the two."""
+    ndim = max(values.dim(), index.dim())
+    value_shape = (1,) * (ndim - values.dim()) + tuple(values.shape)
+    index_shape = (1,) * (ndim - index.dim()) + tuple(index.shape)
+    # the common shape of all other dims (plain Python: torch.broadcast_shapes costs ~20 us)
+    common = [max(v, i) for v, i in zip(value_shape, index_shape, strict=True)]
+    common[dim] = value_shape[dim]
+    values = values.expand(common)
+    common[dim] = index_shape[dim]
+    return values.gather(dim, index.expand(common))
+
+
+def outage_share(cfg: ScenarioConfig, user_rate: torch.Tensor, dims: LinkDims = LINKS) -> torch.Tensor:
     """Share of users ``[..., M]`` below the minimum rate, ``[...]``."""
-    return (user_rate < cfg.min_user_rate).to(user_rate.dtype).mean(-1)
+    return float_mask(torch.lt, user_rate, cfg.min_user_rate).mean(dims.entity)
 
 
 def local_reward(
-    cfg: ScenarioConfig, link_rate: torch.Tensor, power: torch.Tensor, outage: torch.Tensor
+    cfg: ScenarioConfig, link_rate: torch.Tensor, power: torch.Tensor, outage: torch.Tensor, dims: LinkDims = LINKS
 ) -> torch.Tensor:
     """r_f ``[..., F]`` from step-mean link rates and powers ``[..., F, M]`` and outage ``[...]``."""
-    rate_term = link_rate.sum(-1) / cfg.reference_rate
-    power_term = power.sum(-1) / cfg.max_uav_power
-    return cfg.alpha * rate_term - (1.0 - cfg.alpha) * power_term - cfg.outage_penalty * outage.unsqueeze(-1)
+    rate_term = link_rate.sum(dims.user) / cfg.reference_rate
+    power_term = power.sum(dims.user) / cfg.max_uav_power
+    return cfg.alpha * rate_term - (1.0 - cfg.alpha) * power_term - cfg.outage_penalty * outage.unsqueeze(dims.entity)
 
 
-def interference_penalty(cfg: ScenarioConfig, links: LinkState, association: torch.Tensor) -> torch.Tensor:
+def interference_penalty(
+    cfg: ScenarioConfig, links: LinkState, association: torch.Tensor, dims: LinkDims = LINKS
+) -> torch.Tensor:
     """[D12] -(1/M) sum over served links of log2(1 + (I_intra + I_inter) / (B_w sigma^2)), ``[...]``."""
     per_link = interference_level(cfg, links.interference_intra + links.interference_inter)
-    return -(per_link * association).sum((-2, -1)) / cfg.num_users
+    return -(per_link * association).sum((dims.uav, dims.user)) / cfg.num_users
 
 
 def interference_level(cfg: ScenarioConfig, interference):
     """log2(1 + I / (B_w sigma^2)): interference in bits, as in [D12] and the observations."""
     if isinstance(interference, torch.Tensor):
-        return torch.log2(1.0 + interference / cfg.channel.noise_power)
+        return log2_((interference / cfg.channel.noise_power).add_(1.0))
     return math.log2(1.0 + interference / cfg.channel.noise_power)
 
 
