@@ -104,6 +104,11 @@ def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
         summary = json.loads((folder / "summary.json").read_text())
         assert summary["decisions"] == 160
         assert (folder / ".hydra" / "overrides.yaml").is_file()
+    from uavvlc.report import main as report
+
+    report([str(tmp_path), "--no-trajectory"])
+    text = (tmp_path / "report.md").read_text()
+    assert "2 ok" in text and "seed" in text
 
 
 def test_a_failing_job_does_not_stop_the_others(tmp_path):
