@@ -108,14 +108,14 @@ def make_optimizers(loss: MultiAgentDDPGLoss, hp) -> tuple[torch.optim.Optimizer
     )
 
 
-def evaluate(policy, env: UavVlcEnv, frames: int, seed: int, random_policy: bool = False) -> dict[str, float]:
+def evaluate(policy, env: UavVlcEnv, frames: int, seed: int) -> dict[str, float]:
     """A deterministic policy (no exploration) on held-out scenarios, from a fixed seed.
 
     ``policy`` is any callable ``td -> td`` writing ``("agents", "action")``: a trained actor or a
-    reference policy of :mod:`uavvlc.policies`. ``None`` (or ``random_policy=True``) is the random
+    reference policy of :mod:`uavvlc.policies`. ``None`` is the random
     policy, seeded from ``seed``. Training and ``python -m uavvlc.evaluate`` both come through here.
     """
-    if random_policy or policy is None:
+    if policy is None:
         policy = RandomPolicy(env, seed=seed)
     env.set_seed(seed)
     steps = frames * env.cfg.decisions_per_frame
