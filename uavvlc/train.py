@@ -20,33 +20,19 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule
-from torchrl.objectives import SoftUpdate
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn import checkpoint
-from uavvlc.learn.config import RunConfig, register_configs, validate_run
-from uavvlc.learn.loss import MultiAgentDDPGLoss
+from uavvlc.learn.config import CONF_DIR, RunConfig, register_configs, validate_run
 from uavvlc.learn.metrics import CsvTable, env_metrics
-from uavvlc.learn.models import ACTION, make_actor, make_global_critic, make_local_critic
+from uavvlc.learn.models import ACTION
+from uavvlc.learn.update import NonFiniteLoss, Updater, build_loss, summarize
 from uavvlc.policies import HeuristicPolicy, RandomPolicy
 
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
-# what the losses read from a transition; the rest (diagnostics, state) stays out of the buffer
-BUFFER_KEYS = [
-    ("agents", "observation"),
-    ("agents", "action"),
-    ("next", "agents", "observation"),
-    ("next", "agents", "reward"),
-    ("next", "global_reward"),
-    ("next", "terminated"),
-]
+CONF_DIR = str(CONF_DIR)
 
 register_configs()
-
-
-class NonFiniteLoss(RuntimeError):
-    pass
 
 
 def to_run_config(cfg: DictConfig | RunConfig) -> RunConfig:
@@ -77,16 +63,6 @@ def make_dashboard(run: RunConfig, out: Path):
     return get_logger("tensorboard", logger_name=str(out / "tensorboard"), experiment_name=name)
 
 
-def build_loss(env: UavVlcEnv, algo, hp) -> MultiAgentDDPGLoss:
-    """The algorithm's actor and critics, wrapped in the one loss module."""
-    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
-    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
-    global_critics = (
-        [make_global_critic(env, hp.global_critic_hidden) for _ in range(2)] if algo.twin_global_critic else None
-    )
-    return MultiAgentDDPGLoss(actor, local_critic, global_critics, algo, gamma=hp.gamma)
-
-
 def load_policy(path: str | Path, device: str = "cpu"):
     """The trained deterministic actor of a checkpoint, with the run config it was trained under."""
     saved = checkpoint.load(path)
@@ -95,17 +71,6 @@ def load_policy(path: str | Path, device: str = "cpu"):
     loss = build_loss(env, run.algo, run.train)
     loss.load_state_dict(saved["loss"])
     return loss.actor_network, run
-
-
-def make_optimizers(loss: MultiAgentDDPGLoss, hp) -> tuple[torch.optim.Optimizer, torch.optim.Optimizer]:
-    """Adam for the actors and one Adam for all critics (one backward, one step), fused kernels."""
-    actor_params = list(loss.actor_network_params.values(True, True))
-    critic_params = [p for name, p in loss.named_parameters() if not name.startswith("actor_network_params")]
-    fused = hp.device.startswith("cuda") or hp.device == "cpu"
-    return (
-        torch.optim.Adam(actor_params, lr=hp.lr_actor, fused=fused),
-        torch.optim.Adam(critic_params, lr=hp.lr_critic, fused=fused),
-    )
 
 
 def evaluate(policy, env: UavVlcEnv, frames: int, seed: int) -> dict[str, float]:
@@ -150,8 +115,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     eval_env = UavVlcEnv(scenario, batch_size=hp.eval_envs, device=hp.device, seed=hp.eval_seed)
     loss = build_loss(env, algo, hp)
     actor = loss.actor_network
-    target_updater = SoftUpdate(loss, tau=hp.tau)
-    actor_optim, critic_optim = make_optimizers(loss, hp)
+    updater = Updater(loss, algo, hp)
 
     # --- exploration, collector, buffer -------------------------------------------------------
     anneal_frames = max(1, int(hp.exploration_anneal_fraction * total_frames))
@@ -162,9 +126,8 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
         annealing_num_steps=anneal_frames,
         action_key=ACTION,
     )
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(hp.buffer_size, device=env.device), batch_size=hp.batch_size
-    )
+    # batches of train.batch_size are drawn by the updater (Updater.run), a frame's at once
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(hp.buffer_size, device=env.device))
 
     state = {"frame": 0, "updates": 0, "decisions": 0, "owed_updates": 0.0}
     table = CsvTable(out / "metrics.csv")  # always; wandb / tensorboard in addition
@@ -172,8 +135,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     if run.resume:
         saved = checkpoint.load(run.resume)
         loss.load_state_dict(saved["loss"])
-        actor_optim.load_state_dict(saved["actor_optim"])
-        critic_optim.load_state_dict(saved["critic_optim"])
+        updater.load_state_dict(saved["updater"])
         buffer.load_state_dict(saved["buffer"])
         noise.load_state_dict(saved["noise"])
         state = saved["state"]
@@ -197,8 +159,7 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
         return checkpoint.save_atomic(
             {
                 "loss": loss.state_dict(),
-                "actor_optim": actor_optim.state_dict(),
-                "critic_optim": critic_optim.state_dict(),
+                "updater": updater.state_dict(),
                 "buffer": buffer.state_dict(),
                 "noise": noise.state_dict(),
                 "state": dict(state),
@@ -228,16 +189,23 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     try:
         # --- the loop: one frame of every scenario per iteration ------------------------------
         for data in collector if remaining_frames > 0 else []:
-            buffer.extend(data.select(*BUFFER_KEYS).reshape(-1))
+            buffer.extend(data.select(*loss.in_keys).reshape(-1))
             state["decisions"] += data.numel()
             state["frame"] += 1
             losses: dict[str, float] = {}
             if state["decisions"] >= hp.init_random_decisions and len(buffer) >= hp.batch_size:
                 state["owed_updates"] += updates_per_frame
+                due = int(state["owed_updates"])
+                state["owed_updates"] -= due
                 tic = time.perf_counter()
-                while state["owed_updates"] >= 1.0:
-                    state["owed_updates"] -= 1.0
-                    losses = update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state, save)
+                try:
+                    terms = updater.run(buffer, due)
+                except NonFiniteLoss as err:
+                    state["updates"] = updater.updates  # the parameters are those before the bad update
+                    path = save("last_good.pt")
+                    raise NonFiniteLoss(f"{err}: stopped; last good state in {path}") from None
+                state["updates"] = updater.updates
+                losses = summarize(terms) if terms is not None else {}
                 update_time += time.perf_counter() - tic
             noise.sigma.fill_(_sigma(hp, state["frame"], anneal_frames))
             collector.update_policy_weights_()
@@ -280,41 +248,12 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
     return summary
 
 
-def update(loss, buffer, critic_optim, actor_optim, target_updater, algo, state, save) -> dict[str, float]:
-    """One critic update; every ``policy_delay`` updates also the actors and the target networks."""
-    batch = buffer.sample()
-    critic_terms = loss.critic_loss(batch)
-    critic_loss = sum(v for k, v in critic_terms.items() if k.startswith("loss_"))
-    _check_finite(critic_terms, save)
-    critic_optim.zero_grad(set_to_none=True)
-    critic_loss.backward()
-    critic_optim.step()
-    state["updates"] += 1
-    metrics = {k: v.item() for k, v in critic_terms.items()}
-    if state["updates"] % algo.policy_delay == 0:
-        actor_terms = loss.actor_loss(batch)
-        _check_finite(actor_terms, save)
-        actor_optim.zero_grad(set_to_none=True)
-        actor_terms["loss_actor"].backward()
-        actor_optim.step()
-        target_updater.step()
-        metrics |= {k: v.item() for k, v in actor_terms.items()}
-    return metrics
-
-
 def _check_logger_available(backend: str) -> None:
     import importlib.util
 
     package = {"wandb": "wandb", "tensorboard": "tensorboard"}.get(backend)
     if package and importlib.util.find_spec(package) is None:
         raise ConfigError(f"logger={backend} needs the {package} package: pip install {package}")
-
-
-def _check_finite(terms, save) -> None:
-    for key, value in terms.items():
-        if key.startswith("loss_") and not torch.isfinite(value).all():
-            path = save("last_good.pt")  # the parameters are still those before this update
-            raise NonFiniteLoss(f"{key} is {value.item()}: stopped; last good state in {path}")
 
 
 def _sigma(hp, frame: int, anneal_frames: int) -> float:

@@ -42,7 +42,8 @@ class UavVlcEnv(EnvBase):
 
     Keys: ``("agents", "observation")`` ``[B, F, obs]``, ``("agents", "action")`` ``[B, F, 3 + 2M]``
     in ``[-1, 1]``, ``("agents", "reward")`` ``[B, F, 1]``, ``"global_reward"`` ``[B, 1]``,
-    ``done``/``terminated``/``truncated`` ``[B, 1]``, the physical state under ``("state", ...)`` and
+    ``done``/``terminated``/``truncated`` ``[B, 1]`` (and per agent under ``"agents"``, ``[B, F, 1]``),
+    the physical state under ``("state", ...)`` and
     the step's diagnostics under ``("info", ...)``.
     """
 
@@ -118,10 +119,13 @@ class UavVlcEnv(EnvBase):
             shape=(B,),
             device=dev,
         )
+        flags = ("done", "terminated", "truncated")
+        # the episode's end at the root [B, 1] and, as TorchRL's multi-agent envs have it, per
+        # agent [B, F, 1] (shaped like the agents' reward: what a per-agent value target reads);
+        # partial resets use the root "_reset" only (TorchRL drops nested resets under a root one)
         self.done_spec = Composite(
-            done=Categorical(2, (B, 1), dtype=torch.bool),
-            terminated=Categorical(2, (B, 1), dtype=torch.bool),
-            truncated=Categorical(2, (B, 1), dtype=torch.bool),
+            {flag: Categorical(2, (B, 1), dtype=torch.bool) for flag in flags},
+            agents=Composite({flag: Categorical(2, (B, F, 1), dtype=torch.bool) for flag in flags}, shape=(B, F)),
             shape=(B,),
             device=dev,
         )
@@ -412,16 +416,17 @@ class UavVlcEnv(EnvBase):
         (B,), F = self.batch_size, self.cfg.num_uavs
         batch, device = self.batch_size, self.device
         new = TensorDict._new_unsafe
+        done = truncated | terminated
+        flags = {"done": done, "terminated": terminated, "truncated": truncated}
         agents = {"observation": observation}
+        agents |= {flag: value.unsqueeze(-2).expand(B, F, 1).clone() for flag, value in flags.items()}
         if rewards is not None:
             agents["reward"] = rewards["reward"]
         root = {
             "agents": new(agents, batch_size=torch.Size((B, F)), device=device),
             "state": new(state, batch_size=batch, device=device),
             "info": new(info, batch_size=batch, device=device),
-            "done": truncated | terminated,
-            "terminated": terminated,
-            "truncated": truncated,
+            **flags,
         }
         if rewards is not None:
             root["global_reward"] = rewards["global_reward"]

@@ -9,11 +9,13 @@ and names before any work starts.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the Hydra config tree, beside the package
 ALGORITHMS = ("modified", "maddpg", "dec_maddpg", "ddpg")
 CRITICS = ("decentralized", "centralized", "joint")
 LOGGERS = ("csv", "wandb", "tensorboard")
@@ -79,6 +81,21 @@ class RunConfig:
     experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
     resume: str | None = None  # a checkpoint file to continue from
     progress: bool = True
+
+
+def load_group_option(group: str, name: str, schema: type):
+    """``conf/<group>/<name>.yaml`` merged onto its dataclass ``schema``, as Hydra composes it.
+
+    For code outside Hydra (the benchmark, tests) that needs the same values; the option's own
+    ``defaults`` list (its schema, overrides of other groups) is left out.
+    """
+    path = CONF_DIR / group / f"{name}.yaml"
+    if not path.is_file():
+        options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+        raise ConfigError(f"{group}={name!r}: allowed one of {options}")
+    node = OmegaConf.load(path)
+    node.pop("defaults", None)
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
 def register_configs() -> None:

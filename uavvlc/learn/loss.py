@@ -12,163 +12,238 @@ exist and what each learns (``AlgoConfig``):
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
 coming from the batch (MADDPG): ``-(Q_G1(o, a_-f, pi_f(o_f)) + Q_f(o_f, pi_f(o_f)))`` for
 ``modified``. Both terms pass gradient to the actor (the one public implementation of this
-design detaches the global term); critic parameters are detached in the actor loss. Targets are
-TorchRL target parameters (``convert_to_functional``), updated by ``SoftUpdate``; the TD(0)
-return is TorchRL's ``td0_return_estimate``.
+design detaches the global term); critic parameters are detached in the actor loss.
+
+The hot path works on plain tensors in the networks' member-first layout ``[F, n, ...]``
+(:mod:`uavvlc.learn.stacked`): no TensorDict is built per network call and no parameters are
+swapped. Target networks are copies of the online networks (``_target_*``, hidden from
+``parameters()`` as TorchRL hides its target parameters), moved by :class:`SoftTargetUpdate`; the
+TD(0) return comes from TorchRL's value estimator (``make_value_estimator``).
 """
 
 from __future__ import annotations
 
+import copy
+from dataclasses import dataclass
+
 import torch
-from tensordict import TensorDict, TensorDictBase, TensorDictParams
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
-from torchrl.objectives.utils import _vmap_func
-from torchrl.objectives.value.functional import td0_return_estimate
+from torchrl.objectives.utils import ValueEstimators
+from torchrl.objectives.value import TD0Estimator
 
 from uavvlc.learn.config import AlgoConfig
-from uavvlc.learn.models import ACTION, GLOBAL_Q, LOCAL_Q, OBS
-
-REWARD = ("next", "agents", "reward")
-GLOBAL_REWARD = ("next", "global_reward")
-TERMINATED = ("next", "terminated")
+from uavvlc.learn.stacked import joint_input, per_agent_input, substituted_joint_input
 
 
 class MultiAgentDDPGLoss(LossModule):
-    actor_network: TensorDictSequential
-    actor_network_params: TensorDictParams
-    target_actor_network_params: TensorDictParams
-    local_critic: TensorDictModule
-    local_critic_params: TensorDictParams
-    target_local_critic_params: TensorDictParams
-    global_critic: TensorDictModule
-    global_critic_params: TensorDictParams
-    target_global_critic_params: TensorDictParams
+    """The critics' and the actors' losses of one algorithm; see the module docstring."""
+
+    @dataclass
+    class _AcceptedKeys:
+        """Where the loss reads a transition (``set_keys`` changes them)."""
+
+        observation: NestedKey = ("agents", "observation")
+        action: NestedKey = ("agents", "action")
+        # under "next": the per-agent critics' reward and episode ends [n, F, 1] ...
+        reward: NestedKey = ("agents", "reward")
+        done: NestedKey = ("agents", "done")
+        terminated: NestedKey = ("agents", "terminated")
+        # ... and the global critics' [n, 1]
+        global_reward: NestedKey = "global_reward"
+        global_done: NestedKey = "done"
+        global_terminated: NestedKey = "terminated"
+
+    default_keys = _AcceptedKeys
+    default_value_estimator = ValueEstimators.TD0
 
     def __init__(
         self,
         actor: TensorDictSequential,
         local_critic: TensorDictModule,
-        global_critics: list[TensorDictModule] | None,
+        global_critic: TensorDictModule | None,
         algo: AlgoConfig,
         gamma: float,
     ):
         super().__init__()
         self.algo = algo
         self.gamma = gamma
-        self.has_global = bool(global_critics)
-        self.convert_to_functional(actor, "actor_network", create_target_params=True)
-        self.convert_to_functional(local_critic, "local_critic", create_target_params=True)
+        self.actor_network = actor
+        self.local_critic = local_critic
+        self.global_critic = global_critic
+        self.has_global = global_critic is not None
+        # the bare networks the hot path calls (in a plain dict: registered once, above, and
+        # reached without nn.Module's attribute lookup) and their target copies
+        online = {"actor": actor[0].module, "local_critic": local_critic.module}
         if self.has_global:
-            # the twins are stacked (independently initialized) and called in one vmap, as TD3Loss does
-            self.convert_to_functional(
-                list(global_critics), "global_critic", expand_dim=len(global_critics), create_target_params=True
-            )
-            self._vmap_global = _vmap_func(self.global_critic, (None, 0), randomness="different")
+            online["global_critic"] = global_critic.module
+        self.nets = online
+        self._target = torch.nn.ModuleDict(
+            {name: copy.deepcopy(net).requires_grad_(False) for name, net in online.items()}
+        )
+        self.target_nets = dict(self._target.items())
+        self.make_value_estimator(gamma=gamma)
 
-    # -- helpers --------------------------------------------------------------------------------
-    def _actor(self, obs: torch.Tensor, params: TensorDictParams) -> torch.Tensor:
-        td = TensorDict({OBS: obs}, batch_size=obs.shape[:-2])
-        with params.to_module(self.actor_network):
-            return self.actor_network(td).get(ACTION)
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        """What the loss reads of a transition (what a replay buffer needs to keep)."""
+        keys = self.tensor_keys
+        nxt = [keys.observation, keys.reward, keys.done, keys.terminated]
+        if self.has_global:
+            nxt += [keys.global_reward, keys.global_done, keys.global_terminated]
+        return [keys.observation, keys.action, *(("next", key) for key in dict.fromkeys(nxt))]
 
-    def _local_q(self, obs: torch.Tensor, action: torch.Tensor, params: TensorDictParams) -> torch.Tensor:
-        td = TensorDict({OBS: obs, ACTION: action}, batch_size=obs.shape[:-2])
-        with params.to_module(self.local_critic):
-            return self.local_critic(td).get(LOCAL_Q)
+    def online_networks(self) -> dict[str, torch.nn.Module]:
+        return dict(self.nets)
 
-    def _global_q(self, obs: torch.Tensor, action: torch.Tensor, params: TensorDictParams) -> torch.Tensor:
-        """Both twins: ``[2, ..., F, 1]``."""
-        td = TensorDict({OBS: obs, ACTION: action}, batch_size=obs.shape[:-2])
-        return self._vmap_global(td, params).get(GLOBAL_Q)
+    def target_networks(self) -> dict[str, torch.nn.Module]:
+        return dict(self.target_nets)
 
-    def _local_reward(self, batch: TensorDictBase) -> torch.Tensor:
-        reward = batch.get(REWARD)  # [n, F, 1]
-        if self.algo.critic == "joint":  # ddpg: one agent, the team's reward
-            return reward.sum(-2, keepdim=True).expand_as(reward)
-        return reward
+    def actor_parameters(self) -> list[torch.nn.Parameter]:
+        return list(self.nets["actor"].parameters())
 
-    def _terminated(self, batch: TensorDictBase, like: torch.Tensor) -> torch.Tensor:
-        return batch.get(TERMINATED).unsqueeze(-2).expand_as(like)
+    def critic_parameters(self) -> list[torch.nn.Parameter]:
+        return [p for name, net in self.nets.items() if name != "actor" for p in net.parameters()]
 
-    def _substituted(self, own: torch.Tensor, others: torch.Tensor) -> torch.Tensor:
-        """``[F, n, F, A]``: in row f, agent f's action is ``own`` and the others' ``others``."""
-        n_agents = own.shape[-2]
-        eye = torch.eye(n_agents, dtype=torch.bool, device=own.device).view(n_agents, 1, n_agents, 1)
-        return torch.where(eye, own.unsqueeze(0), others.unsqueeze(0))
+    # -- value estimator (TorchRL's convention) ---------------------------------------------------
+    def make_value_estimator(self, value_type: ValueEstimators | None = None, **hyperparams) -> MultiAgentDDPGLoss:
+        """TD(0) estimators (the only kind this loss supports): one for the per-agent critics,
+        one for the global critics, each reading its reward and episode end from the batch."""
+        value_type = value_type or self.default_value_estimator
+        if value_type != ValueEstimators.TD0:
+            raise NotImplementedError(f"value_type={value_type}: this loss bootstraps one step (TD0) only")
+        self.value_type = value_type
+        self.gamma = hyperparams.get("gamma", self.gamma)
+        # the next values are computed here (targets of several critics), so no value network
+        self._value_estimator = TD0Estimator(gamma=self.gamma, value_network=None)
+        self.global_value_estimator = TD0Estimator(gamma=self.gamma, value_network=None)
+        self._forward_value_estimator_keys()
+        return self
 
-    @staticmethod
-    def _own_rows(q: torch.Tensor) -> torch.Tensor:
-        """From ``[F, n, F, 1]`` (row f: agent f's action substituted) keep agent f's value of row f."""
-        return torch.diagonal(q, dim1=0, dim2=2).permute(0, 2, 1)  # [n, 1, F] -> [n, F, 1]
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        keys = self.tensor_keys
+        self._value_estimator.set_keys(reward=keys.reward, done=keys.done, terminated=keys.terminated)
+        self.global_value_estimator.set_keys(
+            reward=keys.global_reward, done=keys.global_done, terminated=keys.global_terminated
+        )
 
-    # -- losses ---------------------------------------------------------------------------------
+    # -- the networks on tensors (member-first outputs [F, n, ...]) --------------------------------
+    def policy(self, obs: torch.Tensor, target: bool = False) -> torch.Tensor:
+        """Actions ``[F, n, A]`` of the (target) actors for observations ``[n, F, O]``."""
+        return (self.target_nets if target else self.nets)["actor"].forward_member_first(obs).tanh()
+
+    def local_value(self, obs, action_mf, target: bool = False, detach: bool = False) -> torch.Tensor:
+        """``Q_f`` ``[F, n, 1]`` at observations ``[n, F, O]`` and member-first actions ``[F, n, A]``."""
+        net = (self.target_nets if target else self.nets)["local_critic"]
+        if self.algo.critic == "decentralized":
+            return net.net(per_agent_input(obs, action_mf), detach=detach)
+        value = net.net(joint_input(obs, action_mf.transpose(0, 1)), detach=detach)  # [members, n, 1]
+        return value.expand(obs.shape[1], *value.shape[1:])
+
+    def global_value(self, obs, action, target: bool = False) -> torch.Tensor:
+        """Both twins ``[2, n, 1]`` at observations and batch-first actions ``[n, F, A]``."""
+        return (self.target_nets if target else self.nets)["global_critic"].net(joint_input(obs, action))
+
+    # -- losses -----------------------------------------------------------------------------------
     @torch.no_grad()
     def critic_targets(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """TD(0) targets ``[n, F, 1]``: DDPG for the local critic, TD3 for the global twins."""
-        next_obs = batch.get(("next", *OBS))
-        next_action = self._actor(next_obs, self.target_actor_network_params)
-        local_reward = self._local_reward(batch)
-        local_next = self._local_q(next_obs, next_action, self.target_local_critic_params)
+        """TD(0) targets: ``local`` ``[n, F, 1]`` (DDPG) and ``global`` ``[n, 1]`` (TD3)."""
+        keys = self.tensor_keys
+        next_obs = batch.get(("next", keys.observation))
+        next_action = self.policy(next_obs, target=True)  # [F, n, A]
+        local_next = self.local_value(next_obs, next_action, target=True).transpose(0, 1)  # [n, F, 1]
         targets = {
-            "local": td0_return_estimate(self.gamma, local_next, local_reward, self._terminated(batch, local_reward))
+            "local": self._value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
         }
         if self.has_global:
+            next_action = next_action.transpose(0, 1)  # [n, F, A]
+            # the noise is drawn batch-first, as the actions are stored
             noise = (torch.randn_like(next_action) * self.algo.target_noise).clamp(
                 -self.algo.target_noise_clip, self.algo.target_noise_clip
             )
             smoothed = (next_action + noise).clamp(-1.0, 1.0)
-            global_next = self._global_q(next_obs, smoothed, self.target_global_critic_params).min(0).values
-            global_reward = batch.get(GLOBAL_REWARD).unsqueeze(-2).expand_as(global_next)
-            targets["global"] = td0_return_estimate(
-                self.gamma, global_next, global_reward, self._terminated(batch, global_next)
-            )
+            global_next = self.global_value(next_obs, smoothed, target=True).amin(0)  # [n, 1]
+            targets["global"] = self.global_value_estimator.value_estimate(batch, next_value=global_next)
         return targets
 
+    def _local_reward_source(self, batch: TensorDictBase) -> TensorDictBase:
+        """Where the per-agent estimator reads its reward: the batch, or for ddpg (one agent on
+        the team's reward) a tensordict with the agents' reward summed."""
+        if self.algo.critic != "joint":
+            return batch
+        keys = self.tensor_keys
+        reward = batch.get(("next", keys.reward))
+        team = reward.sum(-2, keepdim=True).expand_as(reward)
+        step = {("next", keys.reward): team}
+        step |= {("next", key): batch.get(("next", key)) for key in (keys.done, keys.terminated)}
+        return TensorDict(step, batch_size=[])
+
     def critic_loss(self, batch: TensorDictBase) -> TensorDict:
-        obs, action = batch.get(OBS), batch.get(ACTION)
+        """``loss_local_critic`` (and ``loss_global_critic``, summed over the twins).
+
+        Beside the losses, the detached predictions ``local_q`` ``[F, n, 1]`` and ``global_q``
+        (``Q_G1``, ``[n, 1]``), unreduced as TorchRL's losses return theirs: a mean costs a kernel
+        call per update, and only the logged updates need one.
+        """
+        keys = self.tensor_keys
+        obs, action = batch.get(keys.observation), batch.get(keys.action)
         targets = self.critic_targets(batch)
-        local_pred = self._local_q(obs, action, self.local_critic_params)
+        local_pred = self.local_value(obs, action.transpose(0, 1))  # [F, n, 1]
         out = {
-            "loss_local_critic": (local_pred - targets["local"]).pow(2).mean(),
-            "local_q": local_pred.detach().mean(),
+            "loss_local_critic": (local_pred - targets["local"].transpose(0, 1)).pow(2).mean(),
+            "local_q": local_pred.detach(),
         }
         if self.has_global:
-            global_pred = self._global_q(obs, action, self.global_critic_params)  # [2, n, F, 1]
-            # each twin regresses on the same target; their values are repeated per agent, so the
-            # mean over agents equals the per-sample squared error
-            error = (global_pred - targets["global"].unsqueeze(0)).pow(2)
-            out["loss_global_critic"] = error.mean(dim=(1, 2, 3)).sum()
-            out["global_q"] = global_pred.detach()[0].mean()
+            global_pred = self.global_value(obs, action)  # [2, n, 1]
+            out["loss_global_critic"] = (global_pred - targets["global"]).pow(2).mean((1, 2)).sum()
+            out["global_q"] = global_pred.detach()[0]
         return TensorDict(out, batch_size=[])
 
     def actor_objective(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """Per-agent values ``[n, F, 1]`` that agent f's actor ascends, by critic."""
-        obs, batch_action = batch.get(OBS), batch.get(ACTION)
-        policy_action = self._actor(obs, self.actor_network_params)
-        local_params = self.local_critic_params.detach()
-        if self.algo.critic == "centralized":
-            # Q_f(o, a_-f, pi_f(o_f)): one substituted joint action per agent, one batched call
-            rows = self._substituted(policy_action, batch_action)
-            obs_rows = obs.unsqueeze(0).expand(rows.shape[0], *obs.shape)
-            terms = {"local": self._own_rows(self._local_q(obs_rows, rows, local_params))}
+        """Per-agent values ``[F, n, 1]`` that agent f's actor ascends, by critic."""
+        keys = self.tensor_keys
+        obs, batch_action = batch.get(keys.observation), batch.get(keys.action)
+        policy_action = self.policy(obs)  # [F, n, A]
+        rows = None
+        if self.algo.critic == "centralized" or self.has_global:
+            # row f: the joint input with agent f's action from its policy, the others' from the batch
+            rows = substituted_joint_input(obs, batch_action, policy_action)  # [F, n, F (O + A)]
+        if self.algo.critic == "centralized":  # Q_f(o, a_-f, pi_f(o_f)): member f reads row f
+            terms = {"local": self.nets["local_critic"].net(rows, detach=True)}
         else:  # decentralized Q_f(o_f, pi_f(o_f)), or ddpg's single agent Q(o, pi(o))
-            terms = {"local": self._local_q(obs, policy_action, local_params)}
-        if self.has_global:
-            rows = self._substituted(policy_action, batch_action)
-            obs_rows = obs.unsqueeze(0).expand(rows.shape[0], *obs.shape)
-            # Q_G1 alone, as TD3 does: index the first twin instead of evaluating both
-            first_twin = self.global_critic_params.detach()[0]
-            td = TensorDict({OBS: obs_rows, ACTION: rows}, batch_size=rows.shape[:-2])
-            with first_twin.to_module(self.global_critic):
-                terms["global"] = self._own_rows(self.global_critic(td).get(GLOBAL_Q))
+            terms = {"local": self.local_value(obs, policy_action, detach=True)}
+        if self.has_global:  # Q_G1 alone, as TD3 does
+            terms["global"] = self.nets["global_critic"].net.member(rows, 0, detach=True)
         return terms
 
     def actor_loss(self, batch: TensorDictBase) -> TensorDict:
+        """``loss_actor``, and the critics' values at the policy's actions (detached, unreduced)."""
         terms = self.actor_objective(batch)
         out = {"loss_actor": -sum(terms.values()).mean()}
-        out |= {f"actor_{name}_q": value.detach().mean() for name, value in terms.items()}
+        out |= {f"actor_{name}_q": value.detach() for name, value in terms.items()}
         return TensorDict(out, batch_size=[])
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         return self.critic_loss(batch).update(self.actor_loss(batch))
+
+
+class SoftTargetUpdate:
+    """TorchRL's ``SoftUpdate`` for this loss: ``target <- (1 - tau) target + tau online``.
+
+    One ``lerp_`` per stacked weight tensor (about 20 for ``modified``), where TorchRL's updater
+    walks its parameter tensordicts key by key (about 3 ms a call at the quick sizes).
+    """
+
+    def __init__(self, loss: MultiAgentDDPGLoss, tau: float):
+        self.tau = float(tau)
+        online, target = loss.online_networks(), loss.target_networks()
+        self.pairs = [
+            (t, o) for name in online for t, o in zip(target[name].parameters(), online[name].parameters(), strict=True)
+        ]
+
+    @torch.no_grad()
+    def step(self) -> None:
+        for target, online in self.pairs:
+            target.lerp_(online, self.tau)

@@ -1,9 +1,11 @@
 """Actors and critics as TensorDictModules (SPEC 8), sized from the env's specs.
 
-Per-UAV networks are TorchRL ``MultiAgentMLP`` (stacked parameters, one vmapped call for all
-agents): decentralized for the actors and the local critics, centralized for MADDPG's critics.
-The global critics see the joint observation and action through one plain MLP each; ``ddpg``'s
-single agent maps the joint observation to the joint action.
+Per-UAV networks are :class:`~uavvlc.learn.stacked.MultiAgentStackedMLP`, a drop-in for TorchRL's
+``MultiAgentMLP`` that runs the agents' stacked weights as batched matmuls instead of ``vmap``
+(docs/training.md, "Why stacked MLPs"): decentralized for the actors and the local critics,
+centralized for MADDPG's critics, centralized with one shared network for ddpg's team critic.
+The twin global critics are one :class:`~uavvlc.learn.stacked.StackedMLP` of two members over the
+joint observation and action; ddpg's single agent maps the joint observation to the joint action.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ from __future__ import annotations
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.modules import MLP, MultiAgentMLP, TanhModule
+from torchrl.modules import TanhModule
+
+from uavvlc.learn.stacked import MultiAgentStackedMLP, StackedMLP, joint_input
 
 OBS = ("agents", "observation")
 ACTION = ("agents", "action")
@@ -22,82 +26,72 @@ GLOBAL_Q = ("agents", "global_q")
 class JointMLP(nn.Module):
     """One network over all agents' inputs at once: ``[..., F, I] -> [..., F, O]`` (ddpg's agent)."""
 
-    def __init__(self, n_agent_inputs: int, n_agent_outputs: int, n_agents: int, num_cells: list[int]):
+    def __init__(self, n_agent_inputs: int, n_agent_outputs: int, n_agents: int, num_cells: list[int], device=None):
         super().__init__()
         self.n_agents, self.n_agent_outputs = n_agents, n_agent_outputs
-        self.mlp = MLP(
-            in_features=n_agents * n_agent_inputs,
-            out_features=n_agents * n_agent_outputs,
-            num_cells=list(num_cells),
-            activation_class=nn.ReLU,
-        )
+        self.net = StackedMLP(n_agents * n_agent_inputs, n_agents * n_agent_outputs, num_cells, 1, device=device)
 
-    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        joint = torch.cat(inputs, dim=-1).flatten(-2)
-        return self.mlp(joint).unflatten(-1, (self.n_agents, self.n_agent_outputs))
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        batch = obs.shape[:-2]
+        out = self.net(obs.reshape(-1, obs.shape[-2] * obs.shape[-1]))[0]  # [N, F * O]
+        return out.view(*batch, self.n_agents, self.n_agent_outputs)
+
+    def forward_member_first(self, obs: torch.Tensor) -> torch.Tensor:
+        """``[N, F, I]`` -> ``[F, N, O]``, the loss's layout."""
+        return self.forward(obs).transpose(0, 1)
 
 
-class CentralValue(nn.Module):
-    """One value of the joint input ``[..., F, I] -> [..., F, 1]``, the same for every agent.
+class TwinJointValue(nn.Module):
+    """The twin global critics: ``(obs, action) [..., F, *] -> [..., F, 2]``, twin k's value in
+    channel k (one value of the joint input, repeated for every agent)."""
 
-    A plain MLP rather than a shared-parameter ``MultiAgentMLP``: the twin global critics are
-    stacked and vmapped by the loss (as TorchRL's TD3Loss does), which needs plain parameters.
-    """
-
-    def __init__(self, n_agent_inputs: int, n_agents: int, num_cells: list[int]):
+    def __init__(self, n_agent_inputs: int, n_agents: int, num_cells: list[int], device=None):
         super().__init__()
         self.n_agents = n_agents
-        self.mlp = MLP(
-            in_features=n_agents * n_agent_inputs, out_features=1, num_cells=list(num_cells), activation_class=nn.ReLU
-        )
+        self.net = StackedMLP(n_agents * n_agent_inputs, 1, num_cells, 2, device=device)
 
-    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        value = self.mlp(torch.cat(inputs, dim=-1).flatten(-2))
-        return value.unsqueeze(-2).expand(*value.shape[:-1], self.n_agents, 1)
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        batch = obs.shape[:-2]
+        joint = joint_input(obs.reshape(-1, *obs.shape[-2:]), action.reshape(-1, *action.shape[-2:]))
+        twins = self.net(joint).squeeze(-1).t()  # [N, 2]
+        return twins.unsqueeze(-2).expand(-1, self.n_agents, 2).reshape(*batch, self.n_agents, 2)
 
 
 def make_actor(env, hidden: list[int], joint: bool, device=None) -> TensorDictSequential:
     """Deterministic tanh-bounded policy writing ``("agents", "action")`` in [-1, 1]."""
     n_agents, obs_dim, act_dim = _sizes(env)
+    device = device or env.device
     if joint:
-        net = JointMLP(obs_dim, act_dim, n_agents, hidden)
+        net = JointMLP(obs_dim, act_dim, n_agents, hidden, device=device)
     else:
-        net = MultiAgentMLP(
-            obs_dim,
-            act_dim,
-            n_agents,
-            centralized=False,
-            share_params=False,
-            num_cells=list(hidden),
-            activation_class=nn.ReLU,
-            device=device,
+        net = MultiAgentStackedMLP(
+            obs_dim, act_dim, n_agents, centralized=False, share_params=False, num_cells=hidden, device=device
         )
     body = TensorDictModule(net, in_keys=[OBS], out_keys=[("agents", "param")])
     squash = TanhModule(in_keys=[("agents", "param")], out_keys=[ACTION], spec=env.full_action_spec_unbatched)
-    return TensorDictSequential(body, squash).to(device or env.device)
+    return TensorDictSequential(body, squash).to(device)
 
 
 def make_local_critic(env, hidden: list[int], kind: str, device=None) -> TensorDictModule:
     """Per-UAV ``Q_f``: decentralized (o_f, a_f), centralized (o, a), or joint (one team Q)."""
     n_agents, obs_dim, act_dim = _sizes(env)
-    net = MultiAgentMLP(
+    net = MultiAgentStackedMLP(
         obs_dim + act_dim,
         1,
         n_agents,
         centralized=kind != "decentralized",
         share_params=kind == "joint",
-        num_cells=list(hidden),
-        activation_class=nn.ReLU,
-        device=device,
+        num_cells=hidden,
+        device=device or env.device,
     )
-    return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[LOCAL_Q]).to(device or env.device)
+    return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[LOCAL_Q])
 
 
 def make_global_critic(env, hidden: list[int], device=None) -> TensorDictModule:
-    """One of the twin ``Q_G(o, a)``: one value of the joint state-action, repeated per agent."""
+    """The twin ``Q_G1, Q_G2(o, a)``, independently initialized, in one stacked module."""
     n_agents, obs_dim, act_dim = _sizes(env)
-    net = CentralValue(obs_dim + act_dim, n_agents, hidden)
-    return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[GLOBAL_Q]).to(device or env.device)
+    net = TwinJointValue(obs_dim + act_dim, n_agents, hidden, device=device or env.device)
+    return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[GLOBAL_Q])
 
 
 def _sizes(env) -> tuple[int, int, int]:
