@@ -8,8 +8,7 @@ defaults:
 
 policy: heuristic
 seed: 10000  # held-out scenarios (train.eval_seed's default, far from the training seeds)
-envs: 8  # scenarios side by side (train.eval_envs's default)
-frames: 2  # frames of N slots per scenario (train.eval_frames's default)
+envs: 32  # held-out scenarios, one whole episode each (train.final_eval_envs's default)
 device: cpu
 output_dir: null  # null: Hydra's run folder below
 
@@ -18,4 +17,4 @@ hydra:
     dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
     dir: multirun/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}_${short_dirname:${hydra.job.override_dirname}}

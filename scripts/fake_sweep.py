@@ -37,7 +37,8 @@ TINY = [
     "train.init_random_decisions=80",
     "train.eval_every_frames=4",
     "train.eval_envs=2",
-    "train.eval_frames=1",
+    "train.final_eval_envs=2",
+    "scenario.frames_per_episode=5",
     "progress=false",
 ]
 

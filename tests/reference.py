@@ -50,6 +50,17 @@ def _gain_constant(cfg: ScenarioConfig) -> float:
     return (m_l + 1.0) * ch.pd_area * ch.filter_gain * ch.concentrator_gain / (2.0 * math.pi)
 
 
+def reference_rate(cfg: ScenarioConfig) -> float:
+    """R_ref [D13]: channel (the rate straight above a user at z_min with p_max_uav) or paper (eq. 16)."""
+    ch = cfg.channel
+    if cfg.reward_rate_reference == "paper":
+        snr = cfg.max_uav_power / ch.noise_power
+    else:
+        h0 = _gain_constant(cfg) / cfg.altitude_min**2  # cos = 1 straight above
+        snr = ch.responsivity**2 * h0**2 * cfg.max_uav_power / ch.noise_power
+    return ch.bandwidth / 2.0 * math.log2(1.0 + snr)
+
+
 def cone_cos(cfg: ScenarioConfig) -> float:
     """cos(psi_c)."""
     return math.cos(math.radians(cfg.channel.field_of_view_deg))
@@ -350,9 +361,17 @@ def reference_step(cfg: ScenarioConfig, state: dict[str, Any], action: list[Vec]
             elif cfg.motion == "constant_velocity":
                 v[f] = [cfg.max_velocity_axis * x for x in u_acc]
                 a[f] = [0.0, 0.0, 0.0]
+            elif cfg.motion == "constant_velocity_bounded":
+                # [D3b]: the change one frame of constant acceleration could make
+                dv = cfg.max_acceleration_axis * cfg.slots_per_frame * cfg.slot_duration
+                vmax = cfg.max_velocity_axis
+                v[f] = [clip(v[f][i] + dv * u_acc[i], -vmax, vmax) for i in range(3)]
+                a[f] = [0.0, 0.0, 0.0]
             else:
                 raise ValueError(cfg.motion)
         u = [redraw_user_velocity(cfg, u[m]) for m in range(n_m)]
+    if cfg.motion != "constant_acceleration":  # the constant-velocity baselines never accelerate
+        a = [[0.0, 0.0, 0.0] for _ in range(n_f)]
 
     # 2. allocation from the step-start gains
     h0 = [[channel_gain(cfg, q[f], w[m], fragile) for m in range(n_m)] for f in range(n_f)]
@@ -395,8 +414,9 @@ def reference_step(cfg: ScenarioConfig, state: dict[str, Any], action: list[Vec]
                 intra_sum[f][m] += intra
                 inter_sum[f][m] += inter
                 user_rate_slot[m] += rate
-                if rho[f][m]:
-                    global_slot += math.log2(1.0 + (intra + inter) / noise)
+                if rho[f][m]:  # [D12] rev. 2: the interference that enters this link's SINR
+                    heard = intra + (inter if ch.inter_cell_interference else 0.0)
+                    global_slot += math.log2(1.0 + heard / noise)
         outage_users = 0
         for m in range(n_m):
             r_min = cfg.min_user_rate
@@ -427,9 +447,10 @@ def reference_step(cfg: ScenarioConfig, state: dict[str, Any], action: list[Vec]
     outage_fraction = outage_sum * inv
     global_interference = global_sum * inv
     rewards = []
+    r_ref = reference_rate(cfg)
     for f in range(n_f):
         r = (
-            cfg.alpha * sum(link_rate[f]) / cfg.reference_rate
+            cfg.alpha * sum(link_rate[f]) / r_ref
             - (1.0 - cfg.alpha) * sum(power[f]) / cfg.max_uav_power
             - cfg.outage_penalty * outage_fraction
         )

@@ -121,7 +121,7 @@ def draw_state(rng: random.Random, cfg: ScenarioConfig, slot: int) -> dict[str, 
         if cfg.motion == "constant_acceleration":
             acc = [rng.choice([-amax, amax]) if rng.random() < 0.2 else rng.uniform(-amax, amax) for _ in range(3)]
         else:
-            acc = [0.0, 0.0, 0.0]  # the only reachable value under constant_velocity
+            acc = [0.0, 0.0, 0.0]  # the only reachable value under the constant-velocity baselines
         if f > 0 and rng.random() < 0.15:  # duplicate of UAV 0's position: exact ties in h
             x, y, z = q[0]
         q.append([x, y, z])
@@ -209,7 +209,9 @@ def cases(draw: st.DrawFn, n_extra_steps: int = 0) -> Case:
         "num_users": n_m,
         "slots_per_frame": n_slots,
         "decisions_per_frame": k_dec,
-        "motion": draw(st.sampled_from(["constant_acceleration", "constant_velocity"])),
+        "motion": draw(st.sampled_from(["constant_acceleration", "constant_velocity", "constant_velocity_bounded"])),
+        "reward_rate_reference": draw(st.sampled_from(["channel", "channel", "paper"])),
+        "outage_penalty": draw(st.sampled_from([2.0, 2.0, 1.0, 0.0])),
         "comp": draw(st.booleans()),
         "alpha": draw(st.one_of(st.sampled_from([0.0, 0.8, 1.0]), st.floats(0.0, 1.0))),
         "user_mobility": mobility,
@@ -262,11 +264,11 @@ def scales(cfg: ScenarioConfig) -> dict[str, float]:
         "channel_gain": h_hi,
         "power": cfg.max_uav_power,
         "sinr": 1.0,
-        "link_rate": cfg.reference_rate,
+        "link_rate": ref.reference_rate(cfg),
         "interference_intra": noise,
         "interference_inter": noise,
-        "user_rate": cfg.reference_rate,
-        "total_rate": cfg.reference_rate,
+        "user_rate": ref.reference_rate(cfg),
+        "total_rate": ref.reference_rate(cfg),
         "total_power": cfg.max_uav_power,
         "outage_fraction": 1.0,
         "reward": 1.0,
@@ -423,7 +425,7 @@ def _fixed_case(**overrides: Any) -> Case:
 def test_fixed_boundary_and_ties() -> None:
     """Rim + ceiling + floor hits, association ties, equal gains, under both CoMP settings."""
     for comp in (True, False):
-        for motion in ("constant_acceleration", "constant_velocity"):
+        for motion in ("constant_acceleration", "constant_velocity", "constant_velocity_bounded"):
             case = _fixed_case(cfg={"comp": comp, "motion": motion})
             r = ref.reference_step(case.cfg, case.states[0], case.actions[0])
             assert r["boundary_hits"] > 0 and not r["fragile"]

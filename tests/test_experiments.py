@@ -10,11 +10,13 @@ from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
-from uavvlc.train import CONF_DIR
+from uavvlc.learn.config import CONF_DIR, register_configs
+
+register_configs()  # the structured configs the conf/ files name (as the entry points do)
 
 
 def jobs_of(experiment, *overrides):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         cfg = compose(
             config_name="config", overrides=[f"+experiment={experiment}", *overrides], return_hydra_config=True
         )
@@ -78,7 +80,8 @@ TINY = [
     "train.num_envs=2",
     "train.init_random_decisions=40",
     "train.eval_envs=2",
-    "train.eval_frames=1",
+    "train.final_eval_envs=2",
+    "scenario.frames_per_episode=5",
     "train.actor_hidden=[16]",
     "train.local_critic_hidden=[16]",
     "train.global_critic_hidden=[16]",

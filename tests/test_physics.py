@@ -126,7 +126,7 @@ def test_budget_scaling_is_exact():
     assert torch.allclose(power[out["info", "association"]], torch.tensor(20.0 / 9, dtype=torch.float64))
 
 
-@pytest.mark.parametrize("motion", ["constant_acceleration", "constant_velocity"])
+@pytest.mark.parametrize("motion", ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"])
 def test_motion_limits_hold_over_long_random_rollouts(motion):
     cfg = dict(motion=motion, decisions_per_frame=2, frames_per_episode=1000)
     env = make_env(16, **cfg)
@@ -147,7 +147,7 @@ def test_motion_limits_hold_over_long_random_rollouts(motion):
     assert (users[..., 2] == 0).all()
     assert (state["user_velocity"][..., :2].norm(dim=-1) <= 5.0 * math.sqrt(2) + 1e-4).all()
     assert td["next", "info", "boundary_hits"].sum() > 0  # the limits were actually exercised
-    if motion == "constant_velocity":
+    if motion != "constant_acceleration":
         assert (acc == 0).all()
 
 
@@ -176,6 +176,65 @@ def test_constant_velocity_sets_velocity_at_frame_start():
     assert (out["state", "uav_acceleration"] == 0).all()
 
 
+def test_bounded_constant_velocity_changes_by_at_most_one_frame_of_acceleration():
+    # [D3b]: at a frame start v = clip(v + 2 m/s^2 * 0.1 s * u, ±10): at most 0.2 m/s per axis
+    env = make_env(16, motion="constant_velocity_bounded", decisions_per_frame=5, **F64)
+    td = random_rollout(env, 40)  # 8 frames
+    vel = td["next", "state", "uav_velocity"]  # [B, steps, F, 3]
+    no_hit = (td["next", "info", "boundary_hits"] == 0).squeeze(-1)
+    before = torch.cat([torch.zeros_like(vel[:, :1]), vel[:, :-1]], 1)
+    change = (vel - before).abs()
+    step_index = torch.arange(40)
+    assert (change[:, step_index % 5 == 0][no_hit[:, step_index % 5 == 0]] <= 0.2 + 1e-9).all()
+    assert change[:, step_index % 5 == 0].max() > 0.15  # the bound is reached, not undercut
+    assert (change[:, step_index % 5 != 0][no_hit[:, step_index % 5 != 0]] == 0).all()  # held
+    command = td["agents", "action"][:, 0, :, :3].clamp(-1, 1)
+    torch.testing.assert_close(vel[:, 0], 0.2 * command)  # from rest
+
+
+def test_velocity_saturates_at_v_max_per_axis_under_full_throttle():
+    # from rest at 2 m/s^2 a UAV reaches 10 m/s after 5 s; it starts at the centre, low, climbing
+    # along the vertical (95 m of room: 5 s of acceleration cover 25 m, 1 s more at 10 m/s)
+    env = make_env(1, num_uavs=1, num_users=1, decisions_per_frame=1, frames_per_episode=100, **F64)
+    td = start_from(env, uav_position=torch.tensor([[[25.0, 25.0, 5.0]]]))
+    speeds = []
+    for _ in range(60):  # 6 s
+        td = step_with(env, td, action_for(env.cfg, 1, accel=torch.tensor([0.0, 0.0, 1.0])))
+        speeds.append(td["state", "uav_velocity"][0, 0, 2].item())
+    assert speeds[10] == pytest.approx(2.2, abs=1e-9)  # 1.1 s of 2 m/s^2
+    assert speeds[48] < 10.0 and speeds[49] == pytest.approx(10.0, abs=1e-9)  # 5 s
+    assert max(speeds) == 10.0 and speeds[-1] == 10.0  # clipped, exactly
+    assert td["state", "uav_position"][0, 0, 2].item() == pytest.approx(5.0 + 25.0 + 10.0, abs=1e-4)
+
+
+def test_lambertian_order_from_the_half_power_angle():
+    from uavvlc.config import ChannelConfig
+
+    # [D5]: m_L = -ln 2 / ln cos(Phi_half); 30 deg gives 4.82, 60 deg gives order 1
+    assert ChannelConfig(half_power_angle_deg=30.0).effective_lambertian_order == pytest.approx(4.818, abs=1e-3)
+    assert ChannelConfig(half_power_angle_deg=60.0).effective_lambertian_order == pytest.approx(1.0)
+    assert ChannelConfig(lambertian_order=3.0).effective_lambertian_order == 3.0
+    # and the gain uses it: straight down cos = 1, so h scales with (m_L + 1)
+    _, narrow = one_link(20.0, channel={"half_power_angle_deg": 30.0})
+    ratio = narrow["info", "channel_gain"].item() / 2.387e-7
+    assert ratio == pytest.approx((4.818 + 1) / 2, rel=1e-3)
+
+
+def test_gauss_markov_user_velocity_is_stationary_with_memory():
+    # v' = alpha_u v + sqrt(1 - alpha_u^2) sigma_u eps per frame: from rest the per-axis spread
+    # tends to sigma_u = 2 m/s (the 5 m/s clip is 2.5 sigma, rarely hit) and the lag-1 (one frame)
+    # correlation to alpha_u = 0.8; with memory 0 the frames are independent
+    for memory in (0.8, 0.0):
+        scenario = dict(decisions_per_frame=1, slots_per_frame=1, frames_per_episode=100, **F64)
+        env = make_env(256, num_uavs=1, num_users=8, gauss_markov_memory=memory, **scenario)
+        vel = random_rollout(env, 60)["next", "state", "user_velocity"][..., :2]  # [B, frames, M, 2]
+        steady = vel[:, 20:]  # after the start from rest has faded (0.8^20 ~ 0.01)
+        assert steady.std().item() == pytest.approx(2.0, rel=0.05)
+        a, b = steady[:, :-1].flatten(), steady[:, 1:].flatten()
+        lag1 = torch.corrcoef(torch.stack([a, b]))[0, 1].item()
+        assert lag1 == pytest.approx(memory, abs=0.03)
+
+
 def test_uniform_acceleration_is_exact_while_unsaturated():
     env = make_env(1, num_uavs=1, num_users=1, decisions_per_frame=1, **F64)  # one step = one frame
     td = start_from(env, uav_position=torch.tensor([[[25.0, 25.0, 50.0]]]))
@@ -187,18 +246,23 @@ def test_uniform_acceleration_is_exact_while_unsaturated():
 
 
 @pytest.mark.parametrize("alpha", [0.0, 0.5, 1.0])
-def test_rewards_follow_spec_6(alpha):
-    env = make_env(8, alpha=alpha, **F64)
+@pytest.mark.parametrize("rate_reference", ["channel", "paper"])
+def test_rewards_follow_spec_6(alpha, rate_reference):
+    env = make_env(8, alpha=alpha, reward_rate_reference=rate_reference, **F64)
     td = random_rollout(env, 12)
     nxt = td["next"]
     info = nxt["info"]
     cfg = env.cfg
     noise = cfg.channel.bandwidth * cfg.channel.noise_psd
-    r_ref = cfg.channel.bandwidth / 2 * math.log2(1 + cfg.max_uav_power / noise)
+    if rate_reference == "paper":  # eq. 16 literally
+        r_ref = cfg.channel.bandwidth / 2 * math.log2(1 + cfg.max_uav_power / noise)
+    else:  # [D13]: the best link, 12 W straight above a user at 5 m: h_0 = 2e-4 * 3 / (2 pi 25)
+        h0 = 2e-4 * 3.0 / (2 * math.pi * 25.0)
+        r_ref = cfg.channel.bandwidth / 2 * math.log2(1 + 0.53**2 * h0**2 * cfg.max_uav_power / noise)
     expected = (
         alpha * info["link_rate"].sum(-1) / r_ref
         - (1 - alpha) * info["power"].sum(-1) / cfg.max_uav_power
-        - 1.0 * info["outage_fraction"]
+        - 2.0 * info["outage_fraction"]  # kappa = 2 [D11]
     )
     torch.testing.assert_close(nxt["agents", "reward"].squeeze(-1), expected)
     if alpha == 0.0:  # the agents' only aims are low power and the minimum rates

@@ -13,16 +13,20 @@ from uavvlc import evaluate as evaluate_cli
 from uavvlc.config import ConfigError
 from uavvlc.env.allocation import associate
 from uavvlc.env.channel import channel_gain
+from uavvlc.learn.config import CONF_DIR
+from uavvlc.learn.evaluation import evaluate, make_policy
 from uavvlc.learn.metrics import ENV_METRICS
-from uavvlc.policies import HeuristicPolicy, RandomPolicy, greedy_match, make_policy
-from uavvlc.train import CONF_DIR, evaluate, train
+from uavvlc.matching import greedy_match
+from uavvlc.policies import HeuristicPolicy, RandomPolicy
+from uavvlc.train import train
 
 EVAL_SEED = 10_000  # held-out scenarios, as training evaluates
 
 
 def compare(policy_factories, envs=8, frames=2, seed=EVAL_SEED, **scenario):
-    env = make_env(envs, seed=seed, **scenario)
-    return [evaluate(factory(env), env, frames, seed) for factory in policy_factories]
+    """Whole-episode evaluations ([D14]) of short episodes (``frames`` frames) on the same scenarios."""
+    env = make_env(envs, seed=seed, frames_per_episode=frames, **scenario)
+    return [evaluate(factory(env), env, seed) for factory in policy_factories]
 
 
 @pytest.mark.parametrize("scenario", [{}, {"num_uavs": 5, "num_users": 15}], ids=["F3_M9", "F5_M15"])
@@ -111,7 +115,7 @@ def test_heuristic_is_deterministic_and_leaves_the_global_generator_alone():
     assert torch.equal(policy(td.clone())["agents", "action"], policy(td.clone())["agents", "action"])
 
 
-@pytest.mark.parametrize("motion", ["constant_acceleration", "constant_velocity"])
+@pytest.mark.parametrize("motion", ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"])
 def test_heuristic_flies_to_its_user_and_brakes_without_overshoot(motion):
     # one static user at the centre; the UAV starts 12 m east, 5 m south and 15 m too high.
     # Two decisions per frame: the acceleration (velocity) is read only at the first of them.
@@ -174,24 +178,32 @@ def test_make_policy_parses_the_three_forms_and_names_them_on_error(tmp_path):
 
 
 def compose_evaluate(*overrides):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         return compose(config_name="evaluate", overrides=list(overrides))
 
 
 @pytest.mark.parametrize("policy", ["heuristic", "random"])
 def test_cli_evaluates_reference_policies_like_training(tmp_path, policy):
-    overrides = [f"policy={policy}", "envs=3", "frames=1", "scenario.decisions_per_frame=5"]
+    overrides = [f"policy={policy}", "envs=3", "scenario.frames_per_episode=2", "scenario.decisions_per_frame=5"]
     result = evaluate_cli.run_evaluation(compose_evaluate(*overrides), tmp_path, overrides)
     saved = json.loads((tmp_path / "evaluation.json").read_text())
     assert saved == json.loads(json.dumps(result))
-    assert set(saved["metrics"]) == set(ENV_METRICS)
+    for name in ENV_METRICS:  # episode and steady-state means with their spread over the scenarios
+        assert {name, f"{name}_sd", f"steady_{name}", f"steady_{name}_sd"} <= set(saved["metrics"])
+    assert saved["metrics"]["scenarios"] == 3 and saved["frames"] == 2 and saved["decisions_per_scenario"] == 10
     assert saved["policy"] == policy and saved["scenario_source"] == "config"
-    env = make_env(3, decisions_per_frame=5)
-    assert saved["metrics"] == evaluate(make_policy(policy, env, seed=EVAL_SEED), env, 1, EVAL_SEED)
+    env = make_env(3, decisions_per_frame=5, frames_per_episode=2)
+    assert saved["metrics"] == evaluate(make_policy(policy, env, seed=EVAL_SEED), env, EVAL_SEED)
 
 
 def test_cli_main_prints_a_table_and_writes_evaluation_json(tmp_path, monkeypatch, capsys):
-    argv = ["uavvlc.evaluate", "policy=heuristic", "envs=2", "frames=1", f"hydra.run.dir={tmp_path}"]
+    argv = [
+        "uavvlc.evaluate",
+        "policy=heuristic",
+        "envs=2",
+        "scenario.frames_per_episode=1",
+        f"hydra.run.dir={tmp_path}",
+    ]
     monkeypatch.setattr(sys, "argv", argv)
     evaluate_cli.main()
     printed = capsys.readouterr().out
@@ -216,24 +228,25 @@ def test_cli_evaluates_a_checkpoint_as_training_did_in_the_checkpoints_scenario(
         "train.local_critic_hidden=[16]",
         "train.global_critic_hidden=[16]",
         "train.eval_envs=2",
-        "train.eval_frames=1",
+        "train.final_eval_envs=2",
         "scenario.num_uavs=2",
         "scenario.num_users=4",
         "scenario.decisions_per_frame=5",
+        "scenario.frames_per_episode=2",
         "scenario.alpha=0.6",
         "progress=false",
     ]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         summary = train(compose(config_name="config", overrides=trained), tmp_path / "run")
     spec = f"policy=checkpoint:{summary['checkpoint']}"
-    same = [spec, "envs=2", "frames=1", f"seed={EVAL_SEED}"]
+    same = [spec, "envs=2", f"seed={EVAL_SEED}"]
     result = evaluate_cli.run_evaluation(compose_evaluate(*same), tmp_path / "eval", same)
     assert result["scenario_source"] == "checkpoint"
     assert (result["scenario"]["num_uavs"], result["scenario"]["alpha"]) == (2, 0.6)
     assert result["metrics"] == pytest.approx(summary["final_eval"], rel=1e-6)
     # the references of the training summary are the CLI's reference policies
-    rand = ["policy=random", "envs=2", "frames=1", "scenario.num_uavs=2", "scenario.num_users=4"]
-    rand += ["scenario.decisions_per_frame=5", "scenario.alpha=0.6"]
+    rand = ["policy=random", "envs=2", "scenario.num_uavs=2", "scenario.num_users=4"]
+    rand += ["scenario.decisions_per_frame=5", "scenario.frames_per_episode=2", "scenario.alpha=0.6"]
     for name in ("random", "heuristic"):
         args = [f"policy={name}", *rand[1:]]
         reference = evaluate_cli.run_evaluation(compose_evaluate(*args), tmp_path / name, args)

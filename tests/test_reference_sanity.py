@@ -78,8 +78,16 @@ def test_out_of_cone_user_not_eligible():
 
 
 def test_reference_rate_and_bounds():
+    # [D13] channel (default): straight above a user at z_min = 5 m with 12 W, by hand:
+    # h_0 = (1 + 1) * 1e-4 / (2 pi 25) * 1 * 3 = 3.8197e-6, SNR = 0.53^2 h_0^2 12 / 2e-15 = 24,592
     cfg = cfg_of()
-    assert cfg.reference_rate == pytest.approx(10e6 * math.log2(1 + 12 / 2e-15))
+    h0 = 2e-4 / (2 * math.pi * 25.0) * 3.0
+    assert h0 == pytest.approx(3.8197e-6, rel=1e-4)
+    assert ref.reference_rate(cfg) == pytest.approx(10e6 * math.log2(1 + 0.53**2 * h0**2 * 12 / 2e-15))
+    assert ref.reference_rate(cfg) == pytest.approx(145.8e6, rel=1e-3)  # SPEC: about 146 Mb/s
+    paper = cfg_of(reward_rate_reference="paper")  # eq. 16 literally: about 524 Mb/s
+    assert ref.reference_rate(paper) == pytest.approx(10e6 * math.log2(1 + 12 / 2e-15))
+    assert ref.reference_rate(paper) == pytest.approx(524.5e6, rel=1e-3)
     h_lo, h_hi = ref.gain_bounds(cfg)
     assert h_hi == pytest.approx(ref.channel_gain(cfg, [0, 0, 5.0], [0, 0, 0]))
     x = 100.0 * math.tan(math.radians(60.0)) * (1 - 1e-9)
@@ -172,12 +180,17 @@ def test_inter_cell_interference_and_comp_rate_sum():
         assert out["user_rate"][1] == pytest.approx(out["link_rate"][0][1] + out["link_rate"][1][1])
         i00 = out["interference_intra"][0][0] + (out["interference_inter"][0][0] if ici else 0.0)
         assert out["sinr"][0][0] == pytest.approx(mu2 * 3.0 * h[0][0] ** 2 / (i00 + 2e-15))
-        # global reward: both interference terms whatever the switch says
+        # [D12] rev. 2: the global reward counts the interference that enters each served link's
+        # SINR: I_inter only with the switch on
         g = 0.0
         for f, m in ((0, 0), (0, 1), (1, 1)):
-            i = out["interference_intra"][f][m] + out["interference_inter"][f][m]
+            i = out["interference_intra"][f][m] + (out["interference_inter"][f][m] if ici else 0.0)
             g += math.log2(1 + i / 2e-15)
         assert out["global_reward"] == pytest.approx(-g / 2)
+        if not ici:  # user 0 (UAV 0's weaker user) hears user 1's 3 W; UAV 1's only user hears nothing
+            assert out["interference_intra"][1][1] == 0.0
+            intra = mu2 * h[0][0] ** 2 * 3.0 if h[0][1] > h[0][0] else mu2 * h[0][1] ** 2 * 3.0
+            assert out["global_reward"] == pytest.approx(-math.log2(1 + intra / 2e-15) / 2)
 
 
 # --- SPEC 6 rewards -------------------------------------------------------------------------
@@ -186,7 +199,7 @@ def test_local_reward_and_outage():
     st = state_of([[25, 25, 20]], [[25, 25, 0], [26, 25, 0]])
     out = ref.reference_step(cfg, st, action_of(cfg, [[1.0, -1.0]], [[0.0, 0.0]]))
     assert out["outage_fraction"] == pytest.approx(0.5)
-    r = 0.6 * out["link_rate"][0][0] / cfg.reference_rate - 0.4 * 6.0 / 12.0 - 0.5
+    r = 0.6 * out["link_rate"][0][0] / ref.reference_rate(cfg) - 0.4 * 6.0 / 12.0 - 2.0 * 0.5  # kappa = 2
     assert out["reward"][0] == pytest.approx(r)
     cfg2 = cfg_of(num_uavs=1, num_users=2, slots_per_frame=3, decisions_per_frame=1, alpha=0.6, global_reward="team")
     out2 = ref.reference_step(cfg2, st, action_of(cfg2, [[1.0, -1.0]], [[0.0, 0.0]]))
@@ -226,6 +239,26 @@ def test_constant_acceleration_frame_start_and_mid_frame():
     assert out2["uav_position"][0] == pytest.approx([25 + t, 25, 50])
     assert out2["observation"][0][-2:] == [0.0, 1.0]  # next step is a frame start
     assert out["observation"][0][-2:] == [0.5, 0.0]
+
+
+def test_bounded_constant_velocity_changes_by_one_frame_of_acceleration():
+    # [D3b]: v = clip(v_prev + a_max N delta u, ±v_max): a frame of 100 slots of 1 ms at 2 m/s^2
+    # changes each axis by at most 0.2 m/s; the velocity is then held (a = 0) for the frame
+    cfg = cfg_of(num_uavs=1, num_users=1, motion="constant_velocity_bounded", decisions_per_frame=10)
+    st = state_of([[25, 25, 50]], [[25, 25, 0]], uav_vel=[[1.0, 0.0, 9.9]], uav_acc=[[2.0, 2.0, 2.0]])
+    act = action_of(cfg, [[0.0]], [[0.0]], acc=[[0.5, -1.0, 1.0]])
+    out = ref.reference_step(cfg, st, act)
+    assert out["uav_velocity"][0] == pytest.approx([1.1, -0.2, 10.0])
+    assert out["uav_acceleration"] == [[0.0, 0.0, 0.0]]
+    t = 10 * 1e-3  # the step's 10 slots at the new velocity
+    assert out["uav_position"][0] == pytest.approx([25 + 1.1 * t, 25 - 0.2 * t, 50 + 10.0 * t])
+    # mid-frame the command is ignored and the velocity held (any acceleration in the state dropped)
+    out2 = ref.reference_step(cfg, {**st, "uav_velocity": out["uav_velocity"], "slot": 10}, act)
+    assert out2["uav_velocity"][0] == pytest.approx([1.1, -0.2, 10.0])
+    assert out2["uav_acceleration"] == [[0.0, 0.0, 0.0]]
+    # unbounded constant velocity jumps to v_max * u at once
+    free = cfg_of(num_uavs=1, num_users=1, motion="constant_velocity", decisions_per_frame=10)
+    assert ref.reference_step(free, st, act)["uav_velocity"][0] == pytest.approx([5.0, -10.0, 10.0])
 
 
 def test_velocity_saturates_per_axis():

@@ -56,7 +56,13 @@ def write_job(
         "scenario": {"num_uavs": 3, "num_users": 9, "decisions_per_frame": 10, "alpha": 0.8, "comp": True}
         | (scenario or {}),
         "algo": {"name": algo},
-        "train": {"total_decisions": FRAMES * 40, "num_envs": 4, "eval_seed": 10000, "eval_envs": 2, "eval_frames": 1},
+        "train": {
+            "total_decisions": FRAMES * 40,
+            "num_envs": 4,
+            "eval_seed": 10000,
+            "eval_envs": 2,
+            "final_eval_envs": 2,
+        },
         "seed": seed,
         "experiment": experiment,
     }
@@ -429,7 +435,8 @@ def test_real_tiny_run_with_trajectories(tmp_path):
     """A real run folder (about 10 s of training) read back, with E7's rollout of its checkpoint."""
     job = tmp_path / "sweep" / "job0"
     tiny = ["train.total_decisions=320", "train.num_envs=4", "train.init_random_decisions=80"]
-    tiny += ["train.eval_every_frames=4", "train.eval_envs=2", "train.eval_frames=1", "progress=false"]
+    tiny += ["train.eval_every_frames=4", "train.eval_envs=2", "train.final_eval_envs=2", "progress=false"]
+    tiny += ["scenario.frames_per_episode=5"]
     subprocess.run([sys.executable, "-m", "uavvlc.train", *tiny, f"hydra.run.dir={job}"], check=True)
     md = build_report(job.parent, trajectory_frames=3).read_text()
     assert "progress=" not in md.split("## All job folders")[0]  # no variant key

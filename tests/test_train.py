@@ -24,7 +24,7 @@ TINY = [
     "train.global_critic_hidden=[32]",
     "train.eval_every_frames=4",
     "train.eval_envs=2",
-    "train.eval_frames=1",
+    "train.final_eval_envs=2",
     "train.checkpoint_every_frames=4",
     "scenario.frames_per_episode=5",
     "progress=false",
@@ -33,7 +33,7 @@ TIMING = ("decisions_per_s", "updates_per_s")
 
 
 def compose_run(*overrides):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         return compose(config_name="config", overrides=[*TINY, *overrides])
 
 
@@ -90,7 +90,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     full = train(compose_run(), tmp_path / "full")
     train(compose_run(), tmp_path / "part", stop_after_frames=4)
     last = tmp_path / "part" / "checkpoints" / "last.pt"
-    assert checkpoint.load(last)["state"]["frame"] == 4
+    assert checkpoint.load(last)["progress"]["frame"] == 4
     resumed = train(compose_run(f"resume={last}"), tmp_path / "resumed")
     assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
     assert resumed["final_eval"] == full["final_eval"]
@@ -138,7 +138,7 @@ def test_wandb_logger_works_offline(tmp_path, monkeypatch):
 
 
 def test_paper_preset_composes_to_spec_8():
-    with initialize_config_dir(config_dir=CONF_DIR, version_base=None):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         cfg = compose(config_name="config", overrides=["train=paper"])
     assert cfg.train.total_decisions == 50_000 and cfg.train.updates_per_decision == 1.0
     assert list(cfg.train.actor_hidden) == [1024, 512] and list(cfg.train.local_critic_hidden) == [512, 256]
@@ -165,14 +165,14 @@ def test_nan_loss_stops_naming_it_with_last_good_checkpoint(tmp_path, monkeypatc
     with pytest.raises(RuntimeError, match="loss_local_critic is nan"):
         train(compose_run(), tmp_path)
     saved = checkpoint.load(tmp_path / "checkpoints" / "last_good.pt")
-    assert saved["state"]["updates"] == 5
+    assert saved["progress"]["updates"] == 5
     assert all(torch.isfinite(v).all() for v in saved["loss"].values() if v.is_floating_point())
 
 
 def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     import signal
 
-    import uavvlc.train as trainer
+    import uavvlc.learn.experiment as trainer
 
     original = trainer.env_metrics
     frames = {"n": 0}
@@ -187,7 +187,7 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     monkeypatch.setattr(trainer, "env_metrics", metrics_then_signal)
     summary = train(compose_run(), tmp_path)
     assert summary["frames"] == 3
-    assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["state"]["frame"] == 3
+    assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["progress"]["frame"] == 3
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
 
 

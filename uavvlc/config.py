@@ -12,9 +12,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any
 
-MOTION_MODELS = ("constant_acceleration", "constant_velocity")
+MOTION_MODELS = ("constant_acceleration", "constant_velocity", "constant_velocity_bounded")
 USER_MOBILITY_MODELS = ("gauss_markov", "random_walk", "static")
 GLOBAL_REWARDS = ("interference", "team")
+RATE_REFERENCES = ("channel", "paper")
 DTYPES = ("float32", "float64")
 
 
@@ -63,10 +64,10 @@ class ScenarioConfig:
     num_users: int = 9  # M
     slots_per_frame: int = 100  # N
     decisions_per_frame: int = 10  # K, must divide N
-    frames_per_episode: int = 50  # T
+    frames_per_episode: int = 100  # T (revision 2; was 50)
     slot_duration: float = 1e-3  # delta, s
     # --- UAV motion (SPEC 2)
-    motion: str = "constant_acceleration"  # or constant_velocity [D3]
+    motion: str = "constant_acceleration"  # or constant_velocity [D3], constant_velocity_bounded [D3b]
     max_acceleration_axis: float = 2.0  # a_max per axis, m/s^2
     max_velocity_axis: float = 10.0  # v_max per axis, m/s
     area_center_x: float = 25.0  # x_mid, m
@@ -90,7 +91,8 @@ class ScenarioConfig:
     # --- rates and rewards (SPEC 5, 6)
     min_user_rate: float = 100.0  # R_min, b/s (0.1 kb/s)
     alpha: float = 0.8
-    outage_penalty: float = 1.0  # kappa [D11]
+    outage_penalty: float = 2.0  # kappa [D11] (revision 2; was 1)
+    reward_rate_reference: str = "channel"  # R_ref [D13]: the best link's rate, or "paper" (eq. 16 literally)
     global_reward: str = "interference"  # [D12] or "team" (sum of local rewards)
     # --- numerics
     dtype: str = "float32"
@@ -109,12 +111,6 @@ class ScenarioConfig:
     def action_dim(self) -> int:
         """3 acceleration + M association + M power values per UAV."""
         return 3 + 2 * self.num_users
-
-    @property
-    def reference_rate(self) -> float:
-        """R_ref = B_w/2 * log2(1 + p_max_uav / (B_w sigma^2)), literally as eq. 16."""
-        ch = self.channel
-        return ch.bandwidth / 2.0 * math.log2(1.0 + self.max_uav_power / ch.noise_power)
 
     # construction ---------------------------------------------------------------------------
     @classmethod
@@ -214,6 +210,11 @@ class ScenarioConfig:
         need(0.0 <= self.alpha <= 1.0, "alpha", "a number in [0, 1]")
         need(self.outage_penalty >= 0, "outage_penalty", "a number >= 0")
         need(self.global_reward in GLOBAL_REWARDS, "global_reward", f"one of {list(GLOBAL_REWARDS)}")
+        need(
+            self.reward_rate_reference in RATE_REFERENCES,
+            "reward_rate_reference",
+            f"one of {list(RATE_REFERENCES)}",
+        )
         need(self.dtype in DTYPES, "dtype", f"one of {list(DTYPES)}")
         if problems:
             raise ConfigError("invalid scenario config:\n  " + "\n  ".join(problems))

@@ -1,11 +1,13 @@
 """Evaluate a policy: ``python -m uavvlc.evaluate policy=heuristic|random|checkpoint:PATH [key=value ...]``.
 
 A Hydra entry point over ``conf/`` (primary config ``conf/evaluate.yaml``, the ``scenario`` group
-of training). It runs the policy deterministically on held-out scenarios through
-:func:`uavvlc.train.evaluate`, the path training's ``eval/`` columns take, so learned and reference
-policies are measured identically; it prints a per-metric table and writes ``evaluation.json``
-into the run folder. With ``policy=checkpoint:PATH`` the scenario is the checkpoint's own, with
-any ``scenario.key=value`` overrides applied on top (``scenario=NAME`` replaces it).
+of training). It runs the policy deterministically for whole episodes from reset on held-out
+scenarios ([D14]) through :func:`uavvlc.learn.evaluation.evaluate`, the path training's final
+evaluation and its references take, so learned and reference policies are measured identically;
+it prints the episode and steady-state means with their spread over the scenarios and writes
+``evaluation.json`` into the run folder. With ``policy=checkpoint:PATH`` the scenario is the
+checkpoint's own, with any ``scenario.key=value`` overrides applied on top (``scenario=NAME``
+replaces it).
 """
 
 from __future__ import annotations
@@ -19,9 +21,9 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.config import register_configs
-from uavvlc.policies import CHECKPOINT_PREFIX, fit_checkpoint_policy, load_checkpoint_policy, make_policy
-from uavvlc.train import CONF_DIR, evaluate
+from uavvlc.learn.config import CONF_DIR, register_configs
+from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
+from uavvlc.policies import CHECKPOINT_PREFIX
 
 
 @dataclass
@@ -29,8 +31,7 @@ class EvaluateConfig:
     scenario: ScenarioConfig = MISSING
     policy: str = "heuristic"  # random | heuristic | checkpoint:PATH
     seed: int = 10_000  # held-out scenarios: train.eval_seed's default
-    envs: int = 8  # scenarios evaluated side by side
-    frames: int = 2  # frames of N slots per scenario
+    envs: int = 32  # held-out scenarios, one whole episode each (train.final_eval_envs's default)
     device: str = "cpu"
     output_dir: str | None = None  # where evaluation.json goes; null: the Hydra run folder
 
@@ -63,31 +64,25 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
 
     ``overrides``: the command line's overrides (to tell which scenario keys were set explicitly).
     """
-    problems = [
-        f"{key}={getattr(cfg, key)!r}: allowed an integer >= 1" for key in ("envs", "frames") if getattr(cfg, key) < 1
-    ]
+    problems = [f"envs={cfg.envs!r}: allowed an integer >= 1"] if cfg.envs < 1 else []
     if problems:
         raise ConfigError("invalid evaluate config:\n  " + "\n  ".join(problems))
     spec = str(cfg.policy)
     if spec.startswith(CHECKPOINT_PREFIX):
-        actor, run = load_checkpoint_policy(spec, device=cfg.device)
+        _, run = load_checkpoint_policy(spec, device=cfg.device)
         scenario = scenario_for(cfg, run.scenario, overrides)
         source = "checkpoint"
     else:
         scenario = ScenarioConfig.from_node(cfg.scenario)
         source = "config"
     env = UavVlcEnv(scenario, batch_size=cfg.envs, device=cfg.device, seed=cfg.seed)
-    if spec.startswith(CHECKPOINT_PREFIX):
-        policy = fit_checkpoint_policy(spec, actor, run, env)
-    else:
-        policy = make_policy(spec, env, seed=cfg.seed)
-    metrics = evaluate(policy, env, cfg.frames, cfg.seed)
+    metrics = evaluate(make_policy(spec, env, seed=cfg.seed), env, cfg.seed)
     result = {
         "policy": spec,
         "seed": int(cfg.seed),
         "envs": int(cfg.envs),
-        "frames": int(cfg.frames),
-        "decisions_per_scenario": cfg.frames * scenario.decisions_per_frame,
+        "frames": scenario.frames_per_episode,
+        "decisions_per_scenario": scenario.decisions_per_episode,
         "scenario_source": source,
         "scenario": scenario.to_dict(),
         "metrics": metrics,
@@ -99,19 +94,22 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
 
 
 def format_table(result: dict) -> str:
-    s = result["scenario"]
+    s, m = result["scenario"], result["metrics"]
     lines = [
-        f"policy={result['policy']} on {result['envs']} held-out scenarios x {result['frames']} frames "
-        f"(seed {result['seed']}; F={s['num_uavs']} UAVs, M={s['num_users']} users, scenario from "
-        f"{result['scenario_source']})",
-        "| metric | mean |",
-        "|---|---|",
+        f"policy={result['policy']}: one whole episode ({result['frames']} frames) on each of {result['envs']} "
+        f"held-out scenarios (seed {result['seed']}; F={s['num_uavs']} UAVs, M={s['num_users']} users, scenario "
+        f"from {result['scenario_source']}); mean ± sd over the scenarios",
+        "| metric | episode mean | steady state (last 10% of frames) |",
+        "|---|---|---|",
     ]
-    lines += [f"| {name} | {value:.4f} |" for name, value in result["metrics"].items()]
+    for name in ENV_METRICS:
+        episode = f"{m[name]:.4f} ± {m[name + '_sd']:.4f}"
+        steady = f"{m['steady_' + name]:.4f} ± {m['steady_' + name + '_sd']:.4f}"
+        lines.append(f"| {name} | {episode} | {steady} |")
     return "\n".join(lines)
 
 
-@hydra.main(version_base=None, config_path=CONF_DIR, config_name="evaluate")
+@hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 

@@ -1,9 +1,8 @@
 """Reference policies beside the learned ones (SPEC 10): uniform random, and a non-learning heuristic.
 
 Both are plain callables ``td -> td`` writing ``("agents", "action")`` ``[B, F, 3 + 2M]`` in
-``[-1, 1]``, so ``env.rollout(policy=...)`` and :func:`uavvlc.train.evaluate` take them as they
-take a trained actor. :func:`make_policy` builds one from ``"random"``, ``"heuristic"`` or
-``"checkpoint:PATH"``.
+``[-1, 1]``, so ``env.rollout(policy=...)`` and :func:`uavvlc.learn.evaluation.evaluate` take them
+as they take a trained actor. :func:`make_policy` builds one from ``"random"`` or ``"heuristic"``.
 
 The heuristic (docs/model.md, "Reference policies") reads the physical state under
 ``("state", ...)`` and the config from ``env.cfg``, and evaluates every candidate decision with the
@@ -17,7 +16,6 @@ control iterations).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
@@ -26,6 +24,7 @@ from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env.allocation import allocate_power, associate
 from uavvlc.env.channel import channel_gain
 from uavvlc.env.rates import link_state, local_reward, outage_share
+from uavvlc.matching import greedy_match, max_matching
 
 ACTION = ("agents", "action")
 CHECKPOINT_PREFIX = "checkpoint:"
@@ -58,11 +57,13 @@ class HeuristicPolicy:
       started from the UAVs' own positions (so cluster ``f`` is UAV ``f``'s, and the clusters move
       little from one step to the next); UAV ``f`` flies to its cluster's centroid at the lowest
       altitude whose field of view covers the cluster (plus ``coverage_margin`` metres), with a
-      time-optimal command that brakes in time (constant acceleration) or the velocity that reaches
-      the target within the frame (constant velocity).
-    - **Association**: users are matched to UAVs by channel gain with the ``J_K`` cap (each user to
-      at most one UAV, strongest links first), so that as many users as possible are served; with
-      CoMP on, a UAV's spare capacity then goes to its strongest remaining in-view users.
+      time-optimal command that brakes in time (constant acceleration, and the bounded
+      constant-velocity baseline, whose velocity changes as fast) or the velocity that reaches the
+      target within the frame (constant velocity).
+    - **Association**: a maximum-cardinality matching of users to UAVs under the ``J_K`` cap
+      (each user to at most one UAV; as many users served as possible), among those the one of
+      strongest channels (largest sum of log gains); with CoMP on, a UAV's spare capacity then
+      goes to its strongest remaining in-view users.
       Preference = gain rank (matched users above the others), ``-1`` out of view.
     - **Power**: every served link first gets the power that meets its share of ``R_min`` under
       the NOMA ordering (power-control iterations on the env's SINR), then each UAV's strongest
@@ -151,11 +152,14 @@ class HeuristicPolicy:
         a_max = cfg.max_acceleration_axis
         if a_max <= 0:
             return torch.zeros_like(error)
-        # aim the frame's end velocity at the braking curve: the fastest speed from which full
-        # braking, a frame at a time, stops on the target (v^2/(2a) + vT/2 = |e|), taken at where
-        # the frame will end (one fixed-point pass: the end depends on the end velocity)
+        # aim at the braking curve: the fastest speed from which full braking, a frame at a time,
+        # stops on the target (v^2/(2a) + vT/2 = |e|), taken where the frame will end (one
+        # fixed-point pass: the end depends on the chosen velocity)
         desired = self._braking_speed(error, a_max, v_max)
-        desired = self._braking_speed(error - 0.5 * (uav_velocity + desired) * T, a_max, v_max)
+        if cfg.motion == "constant_velocity_bounded":  # the velocity is set now and held
+            desired = self._braking_speed(error - desired * T, a_max, v_max)
+        else:  # the acceleration is: the frame's mean velocity is the mean of both ends
+            desired = self._braking_speed(error - 0.5 * (uav_velocity + desired) * T, a_max, v_max)
         return ((desired - uav_velocity) / (a_max * T)).clamp(-1.0, 1.0)
 
     def _braking_speed(self, error: torch.Tensor, a_max: float, v_max: float) -> torch.Tensor:
@@ -169,7 +173,7 @@ class HeuristicPolicy:
         cfg = self.cfg
         M = cfg.num_users
         in_view = gain > 0
-        matched = greedy_match(gain, in_view, cfg.max_users_per_uav)
+        matched = max_matching(gain.clamp_min(torch.finfo(gain.dtype).tiny).log(), in_view, cfg.max_users_per_uav)
         order = torch.sort(torch.where(in_view, gain, -1.0), dim=-1, descending=True, stable=True).indices
         rank = torch.empty_like(order).scatter_(-1, order, torch.arange(M, device=gain.device).expand_as(order))
         score = 1.0 - rank.to(gain.dtype) / (2.0 * M)  # (0.5, 1]: higher gain, higher preference
@@ -241,32 +245,6 @@ def to_power_action(cfg: ScenarioConfig, power: torch.Tensor) -> torch.Tensor:
     return (2.0 * power / cfg.max_uav_power - 1.0).clamp(-1.0, 1.0)
 
 
-def greedy_match(score: torch.Tensor, eligible: torch.Tensor, capacity: int) -> torch.Tensor:
-    """Users matched to UAVs, bool ``[..., F, M]``: each user to at most one, each UAV at most ``capacity``.
-
-    Proposal rounds, each batched over everything: every unmatched user proposes to its best
-    eligible UAV that has room, and every UAV accepts its best proposers up to its room; the
-    others propose again. A rejected user's UAV is full, so at most ``F + 1`` rounds are needed.
-    """
-    F, M = score.shape[-2:]
-    uav_index = torch.arange(F, device=score.device).view(F, 1)
-    user_index = torch.arange(M, device=score.device)
-    matched = torch.zeros_like(eligible)
-    for _ in range(F + 1):
-        room = capacity - matched.sum(-1, keepdim=True)  # [..., F, 1]
-        open_link = eligible & ~matched.any(-2, keepdim=True) & (room > 0)
-        proposes = open_link.any(-2, keepdim=True)  # [..., 1, M]
-        if not bool(proposes.any()):
-            break
-        best = torch.where(open_link, score, -torch.inf).argmax(-2, keepdim=True)
-        proposal = (uav_index == best) & proposes
-        key = torch.where(proposal, score, -torch.inf)
-        order = torch.sort(key, dim=-1, descending=True, stable=True).indices
-        rank = torch.empty_like(order).scatter_(-1, order, user_index.expand_as(order))
-        matched = matched | (proposal & (rank < room))
-    return matched
-
-
 def _strongest_link(gain: torch.Tensor, association: torch.Tensor) -> torch.Tensor:
     """One-hot ``[..., F, M]`` of each serving UAV's largest-gain served link."""
     best = torch.where(association, gain, -1.0).argmax(-1, keepdim=True)
@@ -280,36 +258,12 @@ def _horizontal_distance(points: torch.Tensor, users: torch.Tensor) -> torch.Ten
 
 
 def make_policy(spec: str, env, seed: int = 0):
-    """A policy from ``"random"``, ``"heuristic"`` or ``"checkpoint:PATH"`` (a trained actor).
+    """A reference policy from ``"random"`` or ``"heuristic"`` (``seed`` seeds the random one).
 
-    ``seed`` seeds the random policy's generator; the other two are deterministic.
+    A trained policy (``"checkpoint:PATH"``) comes from :func:`uavvlc.learn.evaluation.make_policy`.
     """
     if spec == "random":
         return RandomPolicy(env, seed=seed)
     if spec == "heuristic":
         return HeuristicPolicy(env)
-    if isinstance(spec, str) and spec.startswith(CHECKPOINT_PREFIX) and len(spec) > len(CHECKPOINT_PREFIX):
-        actor, run = load_checkpoint_policy(spec, device=str(env.device))
-        return fit_checkpoint_policy(spec, actor, run, env)
     raise ConfigError(f"policy={spec!r}: allowed {', '.join(POLICY_SPECS)}")
-
-
-def load_checkpoint_policy(spec: str, device: str = "cpu"):
-    """``(actor, run config)`` of ``"checkpoint:PATH"`` (:func:`uavvlc.train.load_policy`)."""
-    from uavvlc.train import load_policy
-
-    path = Path(spec[len(CHECKPOINT_PREFIX) :])
-    if not path.is_file():
-        raise ConfigError(f"policy={spec!r}: no such checkpoint file")
-    return load_policy(path, device=device)
-
-
-def fit_checkpoint_policy(spec: str, actor, run, env):
-    """The trained ``actor``, once checked against ``env``: its F and M are fixed by its networks."""
-    trained = (run.scenario.num_uavs, run.scenario.num_users)
-    if trained != (env.cfg.num_uavs, env.cfg.num_users):
-        raise ConfigError(
-            f"policy={spec}: trained for num_uavs={trained[0]}, num_users={trained[1]}; the scenario "
-            f"has num_uavs={env.cfg.num_uavs}, num_users={env.cfg.num_users}"
-        )
-    return actor

@@ -3,7 +3,7 @@ num_uavs: 3
 num_users: 9
 slots_per_frame: 100
 decisions_per_frame: 10
-frames_per_episode: 50
+frames_per_episode: 100
 slot_duration: 0.001
 motion: constant_acceleration
 max_acceleration_axis: 2.0
@@ -35,6 +35,7 @@ max_uav_power: 12.0
 max_total_power: 36.0
 min_user_rate: 100.0
 alpha: 0.8
-outage_penalty: 1.0
+outage_penalty: 2.0
+reward_rate_reference: channel
 global_reward: interference
 dtype: float32

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import torch
 
 from uavvlc.config import ScenarioConfig
+from uavvlc.env.channel import gain_straight_down
 from uavvlc.env.layout import LINKS, LinkDims, float_mask, log2_
 
 
@@ -95,11 +96,27 @@ def outage_share(cfg: ScenarioConfig, user_rate: torch.Tensor, dims: LinkDims = 
     return float_mask(torch.lt, user_rate, cfg.min_user_rate).mean(dims.entity)
 
 
+def reference_rate(cfg: ScenarioConfig) -> float:
+    """R_ref of the local reward [D13], b/s.
+
+    ``channel`` (default): ``B_w/2 log2(1 + mu^2 h_0^2 p_max_uav / (B_w sigma^2))`` with ``h_0`` the
+    gain straight above a user at ``z_min``, the best link any UAV can offer (about 146 Mb/s with
+    the defaults). ``paper``: eq. 16 literally, ``B_w/2 log2(1 + p_max_uav / (B_w sigma^2))``
+    (no channel gain; about 524 Mb/s).
+    """
+    ch = cfg.channel
+    if cfg.reward_rate_reference == "paper":
+        signal = cfg.max_uav_power
+    else:
+        signal = ch.responsivity**2 * gain_straight_down(ch, cfg.altitude_min) ** 2 * cfg.max_uav_power
+    return ch.bandwidth / 2.0 * math.log2(1.0 + signal / ch.noise_power)
+
+
 def local_reward(
     cfg: ScenarioConfig, link_rate: torch.Tensor, power: torch.Tensor, outage: torch.Tensor, dims: LinkDims = LINKS
 ) -> torch.Tensor:
     """r_f ``[..., F]`` from step-mean link rates and powers ``[..., F, M]`` and outage ``[...]``."""
-    rate_term = link_rate.sum(dims.user) / cfg.reference_rate
+    rate_term = link_rate.sum(dims.user) / reference_rate(cfg)
     power_term = power.sum(dims.user) / cfg.max_uav_power
     return cfg.alpha * rate_term - (1.0 - cfg.alpha) * power_term - cfg.outage_penalty * outage.unsqueeze(dims.entity)
 
@@ -107,8 +124,15 @@ def local_reward(
 def interference_penalty(
     cfg: ScenarioConfig, links: LinkState, association: torch.Tensor, dims: LinkDims = LINKS
 ) -> torch.Tensor:
-    """[D12] -(1/M) sum over served links of log2(1 + (I_intra + I_inter) / (B_w sigma^2)), ``[...]``."""
-    per_link = interference_level(cfg, links.interference_intra + links.interference_inter)
+    """[D12] -(1/M) sum over served links of log2(1 + I / (B_w sigma^2)), ``[...]``.
+
+    ``I`` is the interference that enters the link's SINR: ``I_intra``, plus ``I_inter`` only with
+    ``channel.inter_cell_interference`` (revision 2: interference that affects no rate is no cost).
+    """
+    interference = links.interference_intra
+    if cfg.channel.inter_cell_interference:
+        interference = interference + links.interference_inter
+    per_link = interference_level(cfg, interference)
     return -(per_link * association).sum((dims.uav, dims.user)) / cfg.num_users
 
 

@@ -19,7 +19,7 @@ from torchrl.envs.utils import _make_compatible_policy
 from uavvlc.config import ScenarioConfig
 from uavvlc.env.allocation import allocate_power, select_links
 from uavvlc.env.channel import channel_gain
-from uavvlc.env.kinematics import redraw_user_velocity, uav_slot, uniform_in_disk, user_slot
+from uavvlc.env.kinematics import frame_velocity, redraw_user_velocity, uav_slot, uniform_in_disk, user_slot
 from uavvlc.env.layout import BATCH_LAST, float_mask
 from uavvlc.env.observation import ObservationMap, observation_dim
 from uavvlc.env.rates import interference_penalty, link_state, local_reward, outage_share
@@ -210,7 +210,7 @@ class UavVlcEnv(EnvBase):
         user_velocity = tensordict.get(("state", "user_velocity"))
         slot = tensordict.get(("state", "slot"))
 
-        # frame level: the acceleration (or, in the constant-velocity baseline, the velocity) is
+        # frame level: the acceleration (or, in the constant-velocity baselines, the velocity) is
         # set at a frame's first step and held; users redraw their velocity
         frame_start = self._phase(slot) == 0  # [B, 1]
         if bool(frame_start.any()):
@@ -219,9 +219,9 @@ class UavVlcEnv(EnvBase):
             if cfg.motion == "constant_acceleration":
                 uav_acceleration = _masked(mask, cfg.max_acceleration_axis * action[..., :3], uav_acceleration)
             else:
-                uav_velocity = _masked(mask, cfg.max_velocity_axis * action[..., :3], uav_velocity)
+                uav_velocity = _masked(mask, frame_velocity(cfg, uav_velocity, action[..., :3]), uav_velocity)
             user_velocity = _masked(mask, redraw_user_velocity(cfg, user_velocity, self.rng), user_velocity)
-        if cfg.motion == "constant_velocity":
+        if cfg.motion != "constant_acceleration":
             uav_acceleration = torch.zeros_like(uav_acceleration)
 
         # slot level: positions at the start of each of the step's slots, and after the last,

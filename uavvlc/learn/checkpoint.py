@@ -34,3 +34,17 @@ def load(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"resume={str(path)!r}: no such checkpoint file")
     return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def load_policy(path: str | Path, device: str = "cpu"):
+    """The trained deterministic actor of a checkpoint, with the run config it was trained under."""
+    from uavvlc.env import UavVlcEnv
+    from uavvlc.learn.run_config import to_run_config
+    from uavvlc.learn.update import build_loss
+
+    saved = load(path)
+    run = to_run_config(saved["config"])
+    env = UavVlcEnv(run.scenario, batch_size=1, device=device, seed=0)
+    loss = build_loss(env, run.algo, run.train)
+    loss.load_state_dict(saved["loss"])
+    return loss.actor_network, run

@@ -55,9 +55,9 @@ class TrainConfig:
     exploration_sigma_init: float = 0.5
     exploration_sigma_end: float = 0.05
     exploration_anneal_fraction: float = 0.6  # of total_decisions
-    eval_every_frames: int = 10  # frames (of N slots) of training between evaluations
-    eval_envs: int = 8  # held-out scenarios
-    eval_frames: int = 2
+    eval_every_frames: int = 25  # frames (of N slots) of training between periodic evaluations
+    eval_envs: int = 8  # held-out scenarios of the periodic evaluations (whole episodes, [D14])
+    final_eval_envs: int = 32  # held-out scenarios of the final evaluation and the references [D14]
     eval_seed: int = 10_000  # held-out seeds start here, far from the training seeds
     checkpoint_every_frames: int = 20
     device: str = "cpu"
@@ -98,8 +98,20 @@ def load_group_option(group: str, name: str, schema: type):
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
+def short_dirname(text: str, limit: int = 100) -> str:
+    """A folder name from ``hydra.job.override_dirname``, cut (with a hash) to stay under file-name limits."""
+    if len(text) <= limit:
+        return text
+    import hashlib
+
+    return f"{text[: limit - 9]}_{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+
+
 def register_configs() -> None:
+    """The structured configs in Hydra's ConfigStore and the ``short_dirname`` resolver of ``conf/``."""
     from hydra.core.config_store import ConfigStore
+
+    OmegaConf.register_new_resolver("short_dirname", short_dirname, replace=True)
 
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
@@ -154,7 +166,7 @@ def validate_run(run: RunConfig) -> RunConfig:
         train.exploration_anneal_fraction,
         "a number in (0, 1]",
     )
-    for key in ("eval_every_frames", "eval_envs", "eval_frames", "checkpoint_every_frames"):
+    for key in ("eval_every_frames", "eval_envs", "final_eval_envs", "checkpoint_every_frames"):
         need(getattr(train, key) >= 1, f"train.{key}", getattr(train, key), "an integer >= 1")
     need(train.threads >= 0, "train.threads", train.threads, "an integer >= 0 (0: torch's default)")
     need(run.logger.backend in LOGGERS, "logger.backend", run.logger.backend, f"one of {list(LOGGERS)}")

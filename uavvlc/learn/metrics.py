@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import torch
 from tensordict import TensorDictBase
 
 # env diagnostics logged per frame: name -> (key under "next", scale)
@@ -18,6 +19,16 @@ ENV_METRICS = {
     "comp_users": (("info", "comp_users"), 1.0),
     "boundary_hits": (("info", "boundary_hits"), 1.0),
 }
+
+
+def per_scenario_steps(steps: list[TensorDictBase]) -> dict[str, torch.Tensor]:
+    """Each metric ``[steps, B]`` (float64; per-agent rewards averaged over the agents) from the
+    steps' ``"next"`` tensordicts ``[B]``."""
+    out = {}
+    for name, (key, scale) in ENV_METRICS.items():
+        values = torch.stack([step.get(key) for step in steps])  # [steps, B, ...]
+        out[name] = values.reshape(*values.shape[:2], -1).double().mean(-1) * scale
+    return out
 
 
 def env_metrics(data: TensorDictBase, prefix: str = "") -> dict[str, float]:
@@ -44,12 +55,12 @@ class CsvTable:
     def append(self, row: dict) -> None:
         self.rows.append(row)
         if self._extend_columns(row) or not self.path.exists():
-            self._rewrite()
+            self.rewrite()
         else:
             with self.path.open("a", newline="") as handle:
                 csv.DictWriter(handle, fieldnames=self.columns).writerow(row)
 
-    def _rewrite(self) -> None:
+    def rewrite(self) -> None:
         tmp = self.path.with_suffix(".csv.tmp")
         with tmp.open("w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=self.columns)

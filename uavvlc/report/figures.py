@@ -259,7 +259,7 @@ def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from uavvlc.env import UavVlcEnv
-    from uavvlc.train import load_policy
+    from uavvlc.learn.checkpoint import load_policy
 
     actor, run = load_policy(checkpoint)
     if frames is None:

@@ -567,7 +567,7 @@ def _reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
             cfg = job.config or {}
             setting = {
                 "scenario": cfg.get("scenario"),
-                "eval": [_lookup(cfg, f"train.{k}") for k in ("eval_seed", "eval_envs", "eval_frames")],
+                "eval": [_lookup(cfg, f"train.{k}") for k in ("eval_seed", "final_eval_envs")],
             }
             groups.setdefault(json.dumps(setting, sort_keys=True, default=str), []).append(job)
     return groups

@@ -1,0 +1,62 @@
+"""A run's ``summary.json`` and the line the trainer prints at its end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
+    """Mean of ``key`` over the first (or last) 10% of the rows, at least one row."""
+    values = [row[key] for row in rows if key in row]
+    if not values:
+        return None
+    window = max(1, len(values) // 10)
+    chosen = values[:window] if first else values[-window:]
+    return sum(chosen) / len(chosen)
+
+
+def run_summary(rows: list[dict], evaluations: dict, checkpoint: Path, timing: dict, stopped: str | None) -> dict:
+    """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic`` (each an
+    :func:`uavvlc.learn.evaluation.evaluate` result, or None when the run stopped early)."""
+    last = rows[-1] if rows else {}
+    return {
+        "frames": len(rows),
+        "decisions": last.get("decisions", 0),
+        "updates": last.get("updates", 0),
+        "first_frames_reward": window_mean(rows, "train/reward", first=True),
+        "last_frames_reward": window_mean(rows, "train/reward", first=False),
+        "final_eval": evaluations.get("final"),
+        "random_policy_eval": evaluations.get("random"),
+        "heuristic_policy_eval": evaluations.get("heuristic"),
+        "stopped_by": stopped,
+        "checkpoint": str(checkpoint),
+        **timing,
+    }
+
+
+def summary_line(summary: dict) -> str:
+    """Training's first and last frames, then the whole-episode evaluations side by side."""
+
+    def number(value) -> str:
+        return "n/a" if value is None else f"{value:.4f}"
+
+    line = (
+        f"reward: training first frames {number(summary['first_frames_reward'])} -> last frames "
+        f"{number(summary['last_frames_reward'])}"
+    )
+    final = summary.get("final_eval")
+    if final is None:
+        return line + f"; stopped by {summary.get('stopped_by')} before the final evaluation"
+    parts = []
+    for label, key in (
+        ("learned", "final_eval"),
+        ("heuristic", "heuristic_policy_eval"),
+        ("random", "random_policy_eval"),
+    ):
+        result = summary[key]
+        parts.append(f"{label} {number(result['steady_reward'])} / {number(result['reward'])}")
+    return (
+        line
+        + f"; whole-episode evaluation on {final['scenarios']} held-out scenarios, steady state / episode mean: "
+        + ", ".join(parts)
+    )
