@@ -70,8 +70,44 @@ def test_reward_sum_and_step_counter_transforms():
     td = env.rollout(5)
     summed = td["next", "agents", "reward"].sum(1)
     torch.testing.assert_close(td["next", "agents", "episode_reward"][:, -1], summed)
-    torch.testing.assert_close(td["next", "episode_global_reward"][:, -1], td["next", "global_reward"].sum(1))
+    # the global reward is an observation entry, out of the reward spec: RewardSum leaves it alone
+    assert ("episode_global_reward" not in td["next"].keys()) and ("next", "global_reward") in td.keys(True)
     assert td["next", "step_count"][:, -1].eq(5).all()
+
+
+def test_torchrl_multi_agent_conventions():
+    env = make_env(3, num_uavs=4, num_users=6, decisions_per_frame=5, frames_per_episode=2)
+    assert env.reward_key == ("agents", "reward") and env.action_key == ("agents", "action")
+    assert env.n_agents == 4 and env.max_steps == 10
+    assert (
+        env.group_map == {"agents": ["uav_0", "uav_1", "uav_2", "uav_3"]} and env.agent_names == env.group_map["agents"]
+    )
+    td = env.rollout(3)
+    info = td["next", "agents", "info"]
+    assert set(info.keys()) == {"rate", "power", "served_users", "boundary_hits"}
+    assert info.batch_size == (3, 3, 4) and info["rate"].shape == (3, 3, 4, 1)
+    # the per-UAV diagnostics are the root's per-link ones summed over users
+    torch.testing.assert_close(info["rate"].squeeze(-1), td["next", "info", "link_rate"].sum(-1))
+    torch.testing.assert_close(info["power"].squeeze(-1), td["next", "info", "power"].sum(-1))
+    assert torch.equal(info["served_users"].squeeze(-1), td["next", "info", "association"].sum(-1).float())
+    torch.testing.assert_close(info["boundary_hits"].sum(-2), td["next", "info", "boundary_hits"])
+    assert td["next", "agents", "done"].shape == (3, 3, 4, 1)
+
+
+def test_render_draws_an_rgb_picture_of_the_last_step():
+    import numpy as np
+
+    env = make_env(2, num_uavs=3, num_users=9)
+    with pytest.raises(RuntimeError, match="nothing to draw"):
+        env.render()
+    td = env.rollout(4)
+    picture = env.render(mode="rgb_array", agent_index_focus=None)
+    assert picture.shape == (360, 360, 3) and picture.dtype == np.uint8
+    assert len(np.unique(picture.reshape(-1, 3), axis=0)) > 5  # more than a blank canvas
+    other = env.render(tensordict=td[:, 0]["next"], scenario=1, size=200)
+    assert other.shape == (200, 200, 3) and not np.array_equal(other, picture[:200, :200])
+    with pytest.raises(ValueError, match="rgb_array"):
+        env.render(mode="human")
 
 
 def test_exact_start_reproduces_given_state():

@@ -82,6 +82,7 @@ def write_job(
         return job
     (job / "metrics.csv").write_text("\n".join(lines) + "\n")
     evaluation = {k: 1.0 for k in EVAL_KEYS} | (evaluation or final)
+    evaluation |= {f"steady_{k}": v for k, v in evaluation.items() if not k.startswith("steady_")}
     summary = {
         "frames": FRAMES,
         "decisions": FRAMES * 40,
@@ -89,18 +90,21 @@ def write_job(
         "first_frames_reward": final["reward"] - 1000.0,
         "last_frames_reward": final["reward"],
         "final_eval": evaluation,
-        "random_policy_eval": {k: 0.5 for k in EVAL_KEYS} | {"reward": -2.0},
+        "random_policy_eval": {k: 0.5 for k in EVAL_KEYS} | {"reward": -2.0, "steady_reward": -2.0},
         "checkpoint": str(job / "checkpoints" / "final.pt"),
     }
     if heuristic is not None:
         summary["heuristic_policy_eval"] = {k: 0.7 for k in EVAL_KEYS} | heuristic
+        summary["heuristic_policy_eval"] |= {f"steady_{k}": v for k, v in summary["heuristic_policy_eval"].items()}
     (job / "summary.json").write_text(json.dumps(summary))
     return job
 
 
 def motion_sweep(root: Path, ca_rewards, cv_rewards) -> Path:
     num = 0
-    for motion, rewards in (("constant_acceleration", ca_rewards), ("constant_velocity", cv_rewards)):
+    variants = [("constant_acceleration", ca_rewards), ("constant_velocity", cv_rewards)]
+    variants.append(("constant_velocity_bounded", cv_rewards))
+    for motion, rewards in variants:
         for seed, value in enumerate(rewards):
             overrides = [f"scenario.motion={motion}", f"seed={seed}", "+experiment=motion", "budget=quick"]
             write_job(
@@ -319,12 +323,15 @@ def test_alpha_sweep_report_marks_failed_and_missing(tmp_path):
         "scenario.alpha=0.2 (listed in SPEC 10, not in this sweep)",
         "scenario.alpha=0.6 (listed in SPEC 10, not in this sweep)",
     ]
-    for table in ("Training", "Final eval"):
+    for table in ("Training final window", "Steady-state eval", "Episode-mean eval"):
         rows = table_rows(md, "alpha_sweep", table)
         for label in missing:
             assert rows[label][3:] == ["missing"] * 4, label
             assert not re.search(r"\d", "".join(rows[label][3:]))
         assert "1 not started (seed 0)" in rows["scenario.alpha=1"][2]
+        if table.startswith("Training"):  # the references are evaluations: not in the training table
+            assert not any(k.startswith("*") for k in rows)
+            continue
         # references: no heuristic in any summary; random from every ok summary, per alpha
         heuristic = [r for k, r in rows.items() if k.startswith("*heuristic")]
         assert heuristic and all(r[3:] == ["missing"] * 4 for r in heuristic)

@@ -21,6 +21,7 @@ import torch
 from tensordict import TensorDictBase
 
 from uavvlc.config import ConfigError, ScenarioConfig
+from uavvlc.env.actions import frame_duration, layout_of, power_command, velocity_command
 from uavvlc.env.allocation import allocate_power, associate
 from uavvlc.env.channel import channel_gain
 from uavvlc.env.rates import link_state, local_reward, outage_share
@@ -88,7 +89,7 @@ class HeuristicPolicy:
         self.comp_fill = comp_fill
         self.sinr_margin = sinr_margin
         cfg = self.cfg
-        self.frame_duration = cfg.slots_per_frame * cfg.slot_duration
+        self.frame_duration = frame_duration(cfg)
         self.tan_fov = math.tan(math.radians(cfg.channel.field_of_view_deg))
         self.uav_budget = min(cfg.max_uav_power, cfg.max_total_power / cfg.num_uavs)
         # the SINR that gives a link rate r: inverse of R = B_w/2 log2(1 + SINR)
@@ -113,7 +114,7 @@ class HeuristicPolicy:
         preference = torch.where(dropping & ~admitted, -1.0, preference)
         association = associate(cfg, preference, gain)
         power = self.power_action(gain, association)
-        action = torch.cat([motion, preference, power], dim=-1).clamp(-1.0, 1.0)
+        action = layout_of(cfg).compose(motion, preference, power)
         return td.set(ACTION, action.to(self.env.dtype))
 
     # trajectory -------------------------------------------------------------------------------
@@ -141,14 +142,16 @@ class HeuristicPolicy:
         return torch.cat([centroid, altitude], dim=-1)
 
     def motion_action(self, uav_position, uav_velocity, user_position) -> torch.Tensor:
-        """The frame-level part ``[B, F, 3]``: it holds for the whole frame (read at its first step)."""
+        """The frame-level part ``[B, F, 3]``: it holds for the whole frame (read at its first step).
+
+        The velocity the frame should end at, through the env's inverse map ``velocity_command``.
+        """
         cfg = self.cfg
         error = self.cluster_targets(uav_position, user_position) - uav_position
         T = self.frame_duration
         v_max = cfg.max_velocity_axis
-        if cfg.motion == "constant_velocity":
-            # the velocity that covers the error in one frame, at most v_max per axis
-            return (error / T).clamp(-v_max, v_max) / v_max
+        if cfg.motion == "constant_velocity":  # the velocity that covers the error in one frame
+            return velocity_command(cfg, error / T, uav_velocity)
         a_max = cfg.max_acceleration_axis
         if a_max <= 0:
             return torch.zeros_like(error)
@@ -160,7 +163,7 @@ class HeuristicPolicy:
             desired = self._braking_speed(error - desired * T, a_max, v_max)
         else:  # the acceleration is: the frame's mean velocity is the mean of both ends
             desired = self._braking_speed(error - 0.5 * (uav_velocity + desired) * T, a_max, v_max)
-        return ((desired - uav_velocity) / (a_max * T)).clamp(-1.0, 1.0)
+        return velocity_command(cfg, desired, uav_velocity)
 
     def _braking_speed(self, error: torch.Tensor, a_max: float, v_max: float) -> torch.Tensor:
         T = self.frame_duration
@@ -212,13 +215,13 @@ class HeuristicPolicy:
         gains = gain.expand(G, *gain.shape)
         power = self.min_rate_power(gains, association, target_sinr, candidate * strongest, strongest)
         # 4) the env's own power map, rates and reward for every candidate; the best per UAV
-        power = allocate_power(cfg, to_power_action(cfg, power), association)
+        power = allocate_power(cfg, power_command(cfg, power), association)
         links = link_state(cfg, gains, association, power)
         outage = outage_share(cfg, links.link_rate.sum(-2))
         reward = local_reward(cfg, links.link_rate, power, outage)  # [G, B, F]
         best = reward.argmax(0)  # [B, F]
         chosen = power.gather(0, best.view(1, *best.shape, 1).expand(1, *power.shape[1:])).squeeze(0)
-        return to_power_action(cfg, chosen)
+        return power_command(cfg, chosen)
 
     def min_rate_power(self, gain, association, target_sinr, fixed_power=None, fixed_mask=None) -> torch.Tensor:
         """Link powers (W) that meet ``target_sinr`` on every served link; ``fixed_mask`` links are set.
@@ -232,17 +235,12 @@ class HeuristicPolicy:
             fixed_power, fixed_mask = torch.zeros_like(gain), torch.zeros_like(association)
         power = torch.where(fixed_mask, fixed_power, torch.full_like(fixed_power, cfg.min_link_power)) * association
         for _ in range(cfg.max_users_per_uav + 1):
-            effective = allocate_power(cfg, to_power_action(cfg, power), association)
+            effective = allocate_power(cfg, power_command(cfg, power), association)
             sinr = link_state(cfg, gain, association, effective).sinr
             needed = target_sinr * effective / sinr.clamp_min(torch.finfo(sinr.dtype).tiny)
             needed = needed.clamp(max=2.0 * self.uav_budget)  # finite; above the budget: infeasible
             power = torch.where(fixed_mask, fixed_power, needed) * association
         return power
-
-
-def to_power_action(cfg: ScenarioConfig, power: torch.Tensor) -> torch.Tensor:
-    """The ``u_pow`` in [-1, 1] that the env maps back to ``power`` (W) (inverse of its linear map)."""
-    return (2.0 * power / cfg.max_uav_power - 1.0).clamp(-1.0, 1.0)
 
 
 def _strongest_link(gain: torch.Tensor, association: torch.Tensor) -> torch.Tensor:

@@ -41,7 +41,9 @@ def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
-def main(cfg: DictConfig) -> None:
+def main(cfg: DictConfig) -> float | None:
+    """One run; returns its steady-state evaluation reward ([D14]), the objective a Hydra sweeper
+    (``+experiment=tuning``, Optuna) maximizes; None when the run failed or stopped early."""
     import traceback
 
     from hydra.core.hydra_config import HydraConfig
@@ -60,8 +62,9 @@ def main(cfg: DictConfig) -> None:
         # (the report marks a job folder with error.txt and no summary.json as failed)
         (output_dir / "error.txt").write_text(traceback.format_exc())
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
-        return
+        return None
     print(summary_line(summary))
+    return summary["final_eval"]["steady_reward"] if summary["final_eval"] else None
 
 
 if __name__ == "__main__":

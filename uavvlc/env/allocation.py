@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import torch
 
 from uavvlc.config import ScenarioConfig
+from uavvlc.env.actions import power_from_command
 from uavvlc.env.layout import LINKS, LinkDims, float_mask
 
 # subtracted from the key of a user once picked, to put it below every other key: the keys are
@@ -102,10 +103,7 @@ def allocate_power(
     cfg: ScenarioConfig, power_action: torch.Tensor, association: torch.Tensor, dims: LinkDims = LINKS
 ) -> torch.Tensor:
     """Link powers (W) ``[..., F, M]``: the raw map with the floor, then per-UAV and total budgets."""
-    p_max = cfg.max_uav_power
-    # (u + 1) (p_max / 2) is p_max (u + 1) / 2 to the bit: halving is exact
-    power = (power_action + 1.0).mul_(0.5 * p_max).clamp_(cfg.min_link_power, p_max)
-    return apply_power_budgets(cfg, power * association, dims)
+    return apply_power_budgets(cfg, power_from_command(cfg, power_action) * association, dims)
 
 
 def apply_power_budgets(cfg: ScenarioConfig, power: torch.Tensor, dims: LinkDims = LINKS) -> torch.Tensor:

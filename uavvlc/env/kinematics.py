@@ -96,22 +96,6 @@ def reflect_users(
     return position, velocity
 
 
-def frame_velocity(cfg: ScenarioConfig, velocity: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
-    """The UAV velocity set at a frame start by the constant-velocity baselines, from ``u_acc``.
-
-    ``constant_velocity`` [D3]: ``v = v_max_axis * u``, any velocity at once.
-    ``constant_velocity_bounded`` [D3b]: ``v = clip(v + a_max_axis * N * delta * u, ±v_max_axis)``,
-    the change constant acceleration could make in one frame.
-    """
-    vmax = cfg.max_velocity_axis
-    if cfg.motion == "constant_velocity":
-        return vmax * command
-    if cfg.motion == "constant_velocity_bounded":
-        largest_change = cfg.max_acceleration_axis * cfg.slots_per_frame * cfg.slot_duration
-        return (velocity + largest_change * command).clamp(-vmax, vmax)
-    raise ValueError(f"motion={cfg.motion!r} sets no frame velocity")
-
-
 def redraw_user_velocity(
     cfg: ScenarioConfig, velocity: torch.Tensor, generator: torch.Generator | None
 ) -> torch.Tensor:

@@ -76,3 +76,25 @@ def _numpy_in_place(function, x: torch.Tensor) -> torch.Tensor:
     array = x.numpy()  # the tensor's memory, in its strides
     function(array, out=array)
     return x
+
+
+def batch_last_shape(x: torch.Tensor) -> tuple[int, ...]:
+    return (*x.shape[1:], x.shape[0])
+
+
+def batch_last(x: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+    """``[B, *rest]`` -> contiguous ``[*rest, B]`` (into ``out`` if given).
+
+    As one 2-D transpose of ``[B, prod(rest)]``: torch's blocked 2-D transpose copy is ~2x faster
+    than a general permuted copy.
+    """
+    flat = x.reshape(x.shape[0], -1).t()
+    if out is None:
+        return flat.contiguous().view(batch_last_shape(x))
+    out.view(flat.shape).copy_(flat)
+    return out
+
+
+def batch_first(x: torch.Tensor) -> torch.Tensor:
+    """Contiguous ``[*rest, B]`` -> contiguous ``[B, *rest]``, as one 2-D transpose."""
+    return x.reshape(-1, x.shape[-1]).t().contiguous().view(x.shape[-1], *x.shape[:-1])

@@ -36,8 +36,8 @@ def load(path: str | Path) -> dict[str, Any]:
     return torch.load(path, map_location="cpu", weights_only=False)
 
 
-def load_policy(path: str | Path, device: str = "cpu"):
-    """The trained deterministic actor of a checkpoint, with the run config it was trained under."""
+def load_policy_and_loss(path: str | Path, device: str = "cpu"):
+    """The trained loss module of a checkpoint (actor and critics), with its run config."""
     from uavvlc.env import UavVlcEnv
     from uavvlc.learn.run_config import to_run_config
     from uavvlc.learn.update import build_loss
@@ -47,4 +47,10 @@ def load_policy(path: str | Path, device: str = "cpu"):
     env = UavVlcEnv(run.scenario, batch_size=1, device=device, seed=0)
     loss = build_loss(env, run.algo, run.train)
     loss.load_state_dict(saved["loss"])
+    return loss, run
+
+
+def load_policy(path: str | Path, device: str = "cpu"):
+    """The trained deterministic actor of a checkpoint, with the run config it was trained under."""
+    loss, run = load_policy_and_loss(path, device)
     return loss.actor_network, run

@@ -55,10 +55,10 @@ def curve_band(jobs: list[Job], column: str) -> tuple[np.ndarray, np.ndarray, np
     return frames, mean, mean - half, mean + half
 
 
-def _plot_curves(ax, variants: list[Variant], names: dict, metric: str, colours: dict) -> bool:
+def _plot_curves(ax, variants: list[Variant], names: dict, metric: str, colours: dict, prefix: str = "train/") -> bool:
     drawn = False
     for variant in variants:
-        frames, mean, lo, hi = curve_band(variant.ok_jobs, f"train/{metric}")
+        frames, mean, lo, hi = curve_band(variant.ok_jobs, f"{prefix}{metric}")
         if len(frames) == 0:
             continue
         colour = colours.get(id(variant))
@@ -72,13 +72,14 @@ def _plot_curves(ax, variants: list[Variant], names: dict, metric: str, colours:
     return drawn
 
 
-def _single_reference(variants: list[Variant], name: str) -> Estimate | None:
-    """The reference's eval reward when all the variants share one reference setting."""
+def _single_reference(variants: list[Variant], name: str, kind: str = "references") -> Estimate | None:
+    """The reference's eval reward (``kind``: episode ``references`` or ``steady_references``) when
+    all the variants share one reference setting."""
     groups = _reference_groups(variants)
     if len(groups) != 1:
         return None
     (jobs,) = groups.values()
-    return mean_ci((j.references.get(name) or {}).get("reward") for j in jobs)
+    return mean_ci((getattr(j, kind).get(name) or {}).get("reward") for j in jobs)
 
 
 def _display_names(exp: Experiment | None, variants: list[Variant]) -> dict:
@@ -126,22 +127,32 @@ def _colours(variants: list[Variant], factor: str | None = None) -> dict:
     return {id(v): cmap(i % 10) for i, v in enumerate(variants)}
 
 
+CURVE_ROWS = (
+    ("train/", "references", "training (exploration noise)"),
+    ("eval/steady_", "steady_references", "periodic eval, steady state (whole episodes)"),
+)
+
+
 def figure_curves(
     variants: list[Variant], exp: Experiment | None, metrics, out: Path, stem: str, title: str, colour_by=None
 ):
+    """Per metric the training curve (top) and the periodic evaluation's steady state (bottom),
+    with the heuristic and random references' evaluations as horizontal lines."""
     plt = _pyplot()
     shown = [v for v in variants if v.ok_jobs]
     if not shown:
         return []
     names, colours = _display_names(exp, shown), _colours(shown, colour_by)
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.6 * len(metrics), 3.8), squeeze=False)
-    for ax, metric in zip(axes[0], metrics, strict=True):
-        _plot_curves(ax, shown, names, metric, colours)
-        if metric == "reward" and exp is not None and exp.name in ("algorithms", "comp", "motion"):
-            for ref, style in (("heuristic", "--"), ("random", ":")):
-                est = _single_reference(variants, ref)
-                if est is not None and est.n:
-                    ax.axhline(est.mean, color="k", ls=style, lw=1, label=f"{ref} policy (eval)")
+    fig, axes = plt.subplots(2, len(metrics), figsize=(4.6 * len(metrics), 7.2), squeeze=False)
+    for row, (prefix, kind, label) in enumerate(CURVE_ROWS):
+        for ax, metric in zip(axes[row], metrics, strict=True):
+            _plot_curves(ax, shown, names, metric, colours, prefix)
+            ax.set_title(label, fontsize=8)
+            if metric == "reward":
+                for ref, style in (("heuristic", "--"), ("random", ":")):
+                    est = _single_reference(variants, ref, kind)
+                    if est is not None and est.n:
+                        ax.axhline(est.mean, color="k", ls=style, lw=1, label=f"{ref} policy (eval)")
     axes[0][0].legend(fontsize=7, loc="best")
     fig.suptitle(title + "  (mean over seeds, 95% t band)", fontsize=10)
     fig.tight_layout()
@@ -154,8 +165,9 @@ def figure_min_rate(variants: list[Variant], out: Path, stem: str):
     drawn = False
     positive = all((_num(v.factor_values.get("scenario.min_user_rate")) or 0) > 0 for v in variants if v.ok_jobs)
     for source, marker, label in (
-        ("final_window", "o-", "training, final window"),
-        ("final_eval", "s--", "final eval"),
+        ("steady_eval", "d-", "steady-state eval"),
+        ("final_eval", "s--", "episode-mean eval"),
+        ("final_window", "o:", "training, final window"),
     ):
         xs, ys, errs = [], [], []
         for variant in variants:

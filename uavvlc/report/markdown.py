@@ -1,4 +1,4 @@
-"""report.md of a sweep: definitions, tables of final-window means and final evals, the paper's
+"""report.md of a sweep: definitions, tables of evaluations and final-window means, the paper's
 claims with their measured effects and verdicts, the figure links, and the command line.
 """
 
@@ -18,6 +18,7 @@ from uavvlc.report.sweep import (
     IGNORED_PREFIXES,
     METRIC_LABEL,
     REFERENCES,
+    SOURCES,
     TABLE_METRICS,
     Experiment,
     Job,
@@ -63,6 +64,7 @@ def _runs_cell(variant: Variant, plan: SweepPlan | None) -> tuple[str, str]:
 # --------------------------------------------------------------------------------------------
 # the report
 # --------------------------------------------------------------------------------------------
+PRIMARY = "steady_eval"  # the source a claim's verdict is taken on
 # claims of a direction only (E1, E2, E3): "clearly no effect" is an interval inside ±half of this
 NO_EFFECT_DIRECTIONAL = 0.10
 
@@ -84,10 +86,13 @@ DEFINITIONS = f"""\
 - **Final-window mean (one run).** The mean of a `train/` column of `metrics.csv` over its last
   w = max(1, floor(T/10)) rows (T frames): the same window as `summary.json`'s
   `last_frames_reward`. Training frames carry exploration noise.
-- **Final eval (one run).** `summary.json`'s `final_eval`: the deterministic policy on the held-out
-  scenarios after training. The references are `summary.json`'s `heuristic_policy_eval` and
-  `random_policy_eval` on the same held-out scenarios (evaluations, not training windows; the same
-  rows stand in both tables). A reference absent from every summary is "missing".
+- **Evaluation (one run), [D14].** `summary.json`'s `final_eval`: the deterministic policy after
+  training, one whole episode from reset on each of the held-out scenarios (`train.final_eval_envs`,
+  seeded from `train.eval_seed`). *Steady-state eval* (primary): per scenario the mean over the
+  episode's last 10% of frames (where trajectory design shows), averaged over the scenarios;
+  *episode-mean eval*: the same over the whole episode. The references are `summary.json`'s
+  `heuristic_policy_eval` and `random_policy_eval` on the same scenarios, shown in the evaluation
+  tables. A reference absent from every summary is "missing".
 - **Across seeds.** For the n ok runs of a variant: the mean x̄, the sample standard deviation s
   (n-1 in the denominator) and the {LEVEL:.0%} interval x̄ ± t(0.975, n-1)·s/sqrt(n) (Student t),
   printed as `x̄ ± half-width`. n = 1: the interval is undefined and said so. No ok run:
@@ -108,8 +113,8 @@ DEFINITIONS = f"""\
   direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3: of the relative effect; E1, E2: of the
   mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
   the interval is undefined or a variant it needs has no ok run. The verdict is taken on the
-  training final window (the paper's figures are training curves); the final eval's is given
-  beside it.
+  steady-state eval; the episode-mean eval's and the training final window's (the paper's
+  figures are training curves) are given beside it.
 """
 
 
@@ -142,10 +147,10 @@ def _pairwise_claim(
                 verdicts.append("inconclusive")
                 continue
             parts = []
-            for source, label in (("final_window", "training final window"), ("final_eval", "final eval")):
+            for source, label in SOURCES.items():
                 eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
                 word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2)
-                if source == "final_window":
+                if source == PRIMARY:
                     verdicts.append(word)
                 interval = (
                     f"[{fmt_pct(eff.lo)}, {fmt_pct(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
@@ -188,7 +193,7 @@ def _trend_claim(
     for context, group in contexts.items():
         prefix = f"[{', '.join(f'{k}={v}' for k, v in context)}] " if len(contexts) > 1 else ""
         parts = []
-        for source, label in (("final_window", "training final window"), ("final_eval", "final eval")):
+        for source, label in SOURCES.items():
             xs, ys, mx, my, skipped = [], [], [], [], 0
             for variant in group:
                 x = _num(variant.factor_values.get(factor))
@@ -208,7 +213,7 @@ def _trend_claim(
             if xs and max(xs) > min(xs) and any(ys):
                 margin = NO_EFFECT_DIRECTIONAL / 2 * (sum(abs(v) for v in ys) / len(ys)) / (max(xs) - min(xs))
             word = verdict(eff.lo, eff.hi, direction, margin)
-            if source == "final_window":
+            if source == PRIMARY:
                 verdicts.append(word)
             rho = spearman(mx, my)
             interval = f"[{fmt(eff.lo)}, {fmt(eff.hi)}]" if eff.lo is not None else f"interval undefined ({eff.note})"
@@ -229,8 +234,10 @@ def claims_for(exp: Experiment, variants: list[Variant]) -> list[Claim]:
                 variants,
                 exp,
                 "constant_acceleration",
-                ["constant_velocity"],
-                "Constant acceleration gives about +8% reward over constant velocity (E6).",
+                ["constant_velocity", "constant_velocity_bounded"],
+                "Constant acceleration gives about +8% reward over constant velocity (E6): against the "
+                "instant-jump baseline [D3] and the bounded one [D3b] (velocity changes at most as fast "
+                "as constant acceleration could change it in a frame).",
                 0.08,
             )
         ]
@@ -267,21 +274,23 @@ def _table(variants: list[Variant], source: str, plan: SweepPlan | None) -> list
         else:
             cells = [MISSING] * len(TABLE_METRICS)
         lines.append("| " + " | ".join([variant.label, ok_cell, bad_cell, *cells]) + " |")
+    if source == "final_window":
+        return lines  # the references are evaluations: in the evaluation tables
     groups = _reference_groups(variants)
+    kind = "steady_references" if source == "steady_eval" else "references"
     for ref in REFERENCES:
         if len(groups) <= 1:
             jobs = next(iter(groups.values()), [])
-            lines.append(_reference_row(f"*{ref} policy (reference, eval)*", jobs, ref))
+            lines.append(_reference_row(f"*{ref} policy (reference, eval)*", jobs, ref, kind))
         else:
             for variant in variants:
-                lines.append(
-                    _reference_row(f"*{ref} policy (reference, eval) @ {variant.label}*", variant.ok_jobs, ref)
-                )
+                label = f"*{ref} policy (reference, eval) @ {variant.label}*"
+                lines.append(_reference_row(label, variant.ok_jobs, ref, kind))
     return lines
 
 
-def _reference_row(label: str, jobs: list[Job], ref: str) -> str:
-    blocks = [j.references.get(ref) for j in jobs if j.references.get(ref)]
+def _reference_row(label: str, jobs: list[Job], ref: str, kind: str = "references") -> str:
+    blocks = [getattr(j, kind).get(ref) for j in jobs if getattr(j, kind).get(ref)]
     if not blocks:
         cells = [MISSING] * len(TABLE_METRICS)
         count = "0"
@@ -365,8 +374,8 @@ def build_report(
         budget = _budget_line(variants)
         if budget:
             md += [budget, ""]
-        for source, title in (("final_window", "Training, final-window mean"), ("final_eval", "Final eval")):
-            md += [f"### {title} ± 95% CI over seeds", ""]
+        for source, title in SOURCES.items():
+            md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
             md += _table(variants, source, sweep.plan)
             md.append("")
         bad = [j for v in variants for j in v.jobs if not j.ok]

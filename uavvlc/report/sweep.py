@@ -45,6 +45,13 @@ METRIC_LABEL = {
 
 
 REFERENCES = {"heuristic": "heuristic_policy_eval", "random": "random_policy_eval"}
+# where a run's numbers come from, primary first: the [D14] evaluation's steady state (the mean
+# over the episode's last 10% of frames), its episode mean, and training's final window
+SOURCES = {
+    "steady_eval": "steady-state eval",
+    "final_eval": "episode-mean eval",
+    "final_window": "training final window",
+}
 
 
 # --------------------------------------------------------------------------------------------
@@ -107,7 +114,7 @@ EXPERIMENTS = {
         "constant acceleration against constant velocity",
         ("scenario.motion",),
         ("scenario.motion",),
-        {"scenario.motion": ["constant_acceleration", "constant_velocity"]},
+        {"scenario.motion": ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"]},
         {"scenario.alpha": 0.8},
     ),
 }
@@ -220,8 +227,10 @@ class Job:
     curves: dict[str, np.ndarray] = field(default_factory=dict)
     summary: dict | None = None
     final_window: dict[str, float] = field(default_factory=dict)
-    final_eval: dict[str, float] = field(default_factory=dict)
+    final_eval: dict[str, float] = field(default_factory=dict)  # every key of summary.json's final_eval
+    steady_eval: dict[str, float] = field(default_factory=dict)  # metric -> its steady_ value
     references: dict[str, dict | None] = field(default_factory=dict)
+    steady_references: dict[str, dict | None] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -285,6 +294,11 @@ def _clean_eval(block) -> dict[str, float]:
         if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
             out[key] = float(value)
     return out
+
+
+def steady_part(block: dict[str, float]) -> dict[str, float]:
+    """``{metric: value}`` of an evaluation's steady-state entries (``steady_{metric}``)."""
+    return {metric: block[f"steady_{metric}"] for metric in ALL_METRICS if f"steady_{metric}" in block}
 
 
 def _folder_overrides(name: str) -> list[str] | None:
@@ -369,7 +383,11 @@ def load_job(path: Path) -> Job:
     if "reward" not in job.final_window and isinstance(job.summary.get("last_frames_reward"), int | float):
         job.final_window["reward"] = float(job.summary["last_frames_reward"])  # the same window
     job.final_eval = _clean_eval(job.summary.get("final_eval"))
+    job.steady_eval = steady_part(job.final_eval)
     job.references = {name: _clean_eval(job.summary.get(key)) or None for name, key in REFERENCES.items()}
+    job.steady_references = {
+        name: steady_part(block) or None if block else None for name, block in job.references.items()
+    }
     return job
 
 
