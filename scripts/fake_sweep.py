@@ -24,13 +24,10 @@ from pathlib import Path
 
 import yaml
 
-VALUES = {
-    "alpha_sweep": ("scenario.alpha", [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]),
-    "min_rate_sweep": ("scenario.min_user_rate", [100, 10000, 1000000]),
-    "algorithms": ("algo", ["modified", "maddpg", "dec_maddpg", "ddpg"]),
-    "comp": ("scenario.comp", [True, False]),
-    "motion": ("scenario.motion", ["constant_acceleration", "constant_velocity"]),
-}
+from uavvlc.report.experiments import EXPERIMENTS, sweep_params, typed
+
+ONE_FACTOR = sorted(name for name, exp in EXPERIMENTS.items() if len(exp.factors) == 1)
+
 TINY = [
     "train.total_decisions=320",
     "train.num_envs=4",
@@ -62,7 +59,9 @@ def _text(value) -> str:
 
 
 def make_sweep(out: Path, base: Path, experiment: str, seeds: int) -> Path:
-    key, values = VALUES[experiment]
+    """Jobs for each value the experiment's sweep (conf/experiment/) runs, ``seeds`` each."""
+    key = EXPERIMENTS[experiment].override_keys[0]
+    values = [typed(v) for v in sweep_params(experiment)[key]]
     out.mkdir(parents=True, exist_ok=True)
     num = 0
     for index, value in enumerate(values):
@@ -118,7 +117,7 @@ def _shift_metrics(path: Path, shift: float) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
-    parser.add_argument("--experiment", default="motion", choices=sorted(VALUES))
+    parser.add_argument("--experiment", default="motion", choices=ONE_FACTOR)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--run", type=Path, default=None, help="an existing run folder to copy")
     args = parser.parse_args()

@@ -1,5 +1,6 @@
 """The paper's experiments as Hydra sweeps: each composes into its intended jobs; launchers run them."""
 
+import itertools
 import json
 import os
 import subprocess
@@ -7,7 +8,6 @@ import sys
 
 import pytest
 from hydra import compose, initialize_config_dir
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
 from uavvlc.learn.config import CONF_DIR, register_configs
@@ -22,8 +22,10 @@ def jobs_of(experiment, *overrides):
         )
     params = cfg.hydra.sweeper.params
     parsed = OverridesParser.create().parse_overrides([f"{key}={value}" for key, value in params.items()])
-    (batch,) = BasicSweeper.split_arguments(parsed, None)
-    return cfg, [dict(item.split("=", 1) for item in job) for job in batch]
+    # the basic sweeper's jobs: the cartesian product of every swept key's values
+    keys = [override.get_key_element() for override in parsed]
+    values = [list(override.sweep_string_iterator()) for override in parsed]
+    return cfg, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
 
 
 @pytest.mark.parametrize("budget,seeds", [("quick", 3), ("paper", 5)])
@@ -52,8 +54,9 @@ def test_min_rate_sweep_is_log_spaced_past_where_it_binds():
 
 def test_algorithms():
     _, jobs = jobs_of("algorithms")
-    assert sorted({j["algo"] for j in jobs}) == ["ddpg", "dec_maddpg", "maddpg", "modified"]
-    assert len(jobs) == 12
+    # SPEC 10's E3: the four algorithms, `modified` with both global rewards [D12]
+    assert sorted({j["algo"] for j in jobs}) == ["ddpg", "dec_maddpg", "maddpg", "modified", "modified_team"]
+    assert len(jobs) == 15
 
 
 def test_comp_at_five_uavs_fifteen_users():
@@ -72,7 +75,8 @@ def test_grid():
 def test_motion_at_alpha_08():
     cfg, jobs = jobs_of("motion")
     assert cfg.scenario.alpha == 0.8
-    assert sorted({j["scenario.motion"] for j in jobs}) == ["constant_acceleration", "constant_velocity"]
+    motions = ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"]
+    assert sorted({j["scenario.motion"] for j in jobs}) == motions
 
 
 TINY = [

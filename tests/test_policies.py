@@ -132,8 +132,11 @@ def test_heuristic_flies_to_its_user_and_brakes_without_overshoot(motion):
     )
     start = torch.tensor([[[37.0, 20.0, 20.0]]])
     td = start_from(env, uav_position=start, user_position=torch.tensor([[[25.0, 25.0, 0.0]]]))
-    track = rollout(env, HeuristicPolicy(env), 140, td)["next", "state", "uav_position"][0, :, 0]
-    target = torch.tensor([25.0, 25.0, env.cfg.altitude_min])  # straight above, as low as allowed
+    policy = HeuristicPolicy(env)
+    track = rollout(env, policy, 140, td)["next", "state", "uav_position"][0, :, 0]
+    # straight above, as low as covers the user with the coverage margin around it
+    altitude = max(env.cfg.altitude_min, policy.coverage_margin / policy.tan_fov)
+    target = torch.tensor([25.0, 25.0, altitude])
     assert (track[-1] - target).norm() < 0.05
     assert track[:, 0].min() > 25.0 - 0.05 and track[:, 1].max() < 25.0 + 0.05  # no overshoot
     assert track[:, 2].min() >= env.cfg.altitude_min

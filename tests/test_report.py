@@ -274,10 +274,11 @@ def test_algorithms_claim_needs_every_baseline(tmp_path):
     variants = read_sweep(tmp_path).variants["algorithms"]
     labels = [v.label for v in variants]
     assert labels[-1] == "algo=ddpg (listed in SPEC 10, not in this sweep)"
-    (claim,) = claims_for(report.EXPERIMENTS["algorithms"], variants)
+    claim, team = claims_for(report.EXPERIMENTS["algorithms"], variants)
     assert claim.verdict == "inconclusive"  # two reproduced, ddpg missing
-    assert sum("**reproduced**" in line.split("; final eval")[0] for line in claim.lines) == 2
+    assert sum("**reproduced**" in line.split("; episode-mean eval")[0] for line in claim.lines) == 2
     assert "no ok runs of ddpg" in claim.lines[-1]
+    assert team.verdict == "inconclusive" and "no ok runs of modified_team" in team.lines[0]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -144,81 +144,86 @@ class ScenarioConfig:
     # validation ----------------------------------------------------------------------------
     def validate(self) -> ScenarioConfig:
         """Raise one ConfigError naming every bad key and its allowed values."""
-        problems: list[str] = []
-
-        def need(ok: bool, key: str, allowed: str) -> None:
-            if not ok:
-                value = _lookup(self, key)
-                problems.append(f"scenario.{key}={value!r}: allowed {allowed}")
-
-        need(self.num_uavs >= 1, "num_uavs", "an integer >= 1")
-        need(self.num_users >= 1, "num_users", "an integer >= 1")
-        need(self.slots_per_frame >= 1, "slots_per_frame", "an integer >= 1")
-        need(
-            self.decisions_per_frame >= 1 and self.slots_per_frame % self.decisions_per_frame == 0,
-            "decisions_per_frame",
-            f"a divisor of slots_per_frame={self.slots_per_frame}",
-        )
-        need(self.frames_per_episode >= 1, "frames_per_episode", "an integer >= 1")
-        need(self.slot_duration > 0, "slot_duration", "a number > 0 (seconds)")
-        need(self.motion in MOTION_MODELS, "motion", f"one of {list(MOTION_MODELS)}")
-        need(self.max_acceleration_axis >= 0, "max_acceleration_axis", "a number >= 0")
-        need(self.max_velocity_axis > 0, "max_velocity_axis", "a number > 0")
-        need(self.area_radius > 0, "area_radius", "a number > 0")
-        need(self.altitude_min > 0, "altitude_min", "a number > 0 (z = 0 makes the channel singular)")
-        need(
-            self.altitude_min < self.altitude_max,
-            "altitude_max",
-            f"a number > altitude_min={self.altitude_min}",
-        )
-        need(
-            self.user_mobility in USER_MOBILITY_MODELS,
-            "user_mobility",
-            f"one of {list(USER_MOBILITY_MODELS)}",
-        )
-        need(self.user_max_velocity_axis >= 0, "user_max_velocity_axis", "a number >= 0")
-        need(0.0 <= self.gauss_markov_memory <= 1.0, "gauss_markov_memory", "a number in [0, 1]")
-        need(self.gauss_markov_sigma >= 0, "gauss_markov_sigma", "a number >= 0")
-        ch = self.channel
-        need(ch.lambertian_order >= 0, "channel.lambertian_order", "a number >= 0")
-        if ch.half_power_angle_deg is not None:
-            need(
-                0.0 < ch.half_power_angle_deg < 90.0,
-                "channel.half_power_angle_deg",
-                "null or an angle in (0, 90) degrees",
-            )
-        need(ch.pd_area > 0, "channel.pd_area", "a number > 0 (m^2)")
-        need(ch.filter_gain >= 0, "channel.filter_gain", "a number >= 0")
-        need(ch.refractive_index > 0, "channel.refractive_index", "a number > 0")
-        need(
-            0.0 < ch.field_of_view_deg < 90.0,
-            "channel.field_of_view_deg",
-            "an angle in (0, 90) degrees",
-        )
-        need(ch.responsivity > 0, "channel.responsivity", "a number > 0 (A/W)")
-        need(ch.bandwidth > 0, "channel.bandwidth", "a number > 0 (Hz)")
-        need(ch.noise_psd > 0, "channel.noise_psd", "a number > 0 (A^2/Hz)")
-        need(self.max_users_per_uav >= 1, "max_users_per_uav", "an integer >= 1")
-        need(self.min_link_power >= 0, "min_link_power", "a number >= 0 (W)")
-        need(
-            self.max_uav_power > 0 and self.max_uav_power >= self.min_link_power,
-            "max_uav_power",
-            f"a number > 0 and >= min_link_power={self.min_link_power} (W)",
-        )
-        need(self.max_total_power > 0, "max_total_power", "a number > 0 (W)")
-        need(self.min_user_rate >= 0, "min_user_rate", "a number >= 0 (b/s)")
-        need(0.0 <= self.alpha <= 1.0, "alpha", "a number in [0, 1]")
-        need(self.outage_penalty >= 0, "outage_penalty", "a number >= 0")
-        need(self.global_reward in GLOBAL_REWARDS, "global_reward", f"one of {list(GLOBAL_REWARDS)}")
-        need(
-            self.reward_rate_reference in RATE_REFERENCES,
-            "reward_rate_reference",
-            f"one of {list(RATE_REFERENCES)}",
-        )
-        need(self.dtype in DTYPES, "dtype", f"one of {list(DTYPES)}")
+        problems = non_finite_problems(self, "scenario.")
+        for key, ok, allowed in (*self._time_and_motion_rules(), *self._channel_rules(), *self._allocation_rules()):
+            if not ok and not any(p.startswith(f"scenario.{key}=") for p in problems):
+                problems.append(f"scenario.{key}={_lookup(self, key)!r}: allowed {allowed}")
         if problems:
             raise ConfigError("invalid scenario config:\n  " + "\n  ".join(problems))
         return self
+
+    def _time_and_motion_rules(self) -> list[tuple[str, bool, str]]:
+        return [
+            ("num_uavs", self.num_uavs >= 1, "an integer >= 1"),
+            ("num_users", self.num_users >= 1, "an integer >= 1"),
+            ("slots_per_frame", self.slots_per_frame >= 1, "an integer >= 1"),
+            (
+                "decisions_per_frame",
+                self.decisions_per_frame >= 1 and self.slots_per_frame % max(self.decisions_per_frame, 1) == 0,
+                f"a divisor of slots_per_frame={self.slots_per_frame}",
+            ),
+            ("frames_per_episode", self.frames_per_episode >= 1, "an integer >= 1"),
+            ("slot_duration", self.slot_duration > 0, "a number > 0 (seconds)"),
+            ("motion", self.motion in MOTION_MODELS, f"one of {list(MOTION_MODELS)}"),
+            ("max_acceleration_axis", self.max_acceleration_axis >= 0, "a number >= 0"),
+            ("max_velocity_axis", self.max_velocity_axis > 0, "a number > 0"),
+            ("area_radius", self.area_radius > 0, "a number > 0"),
+            ("altitude_min", self.altitude_min > 0, "a number > 0 (z = 0 makes the channel singular)"),
+            ("altitude_max", self.altitude_min < self.altitude_max, f"a number > altitude_min={self.altitude_min}"),
+            ("user_mobility", self.user_mobility in USER_MOBILITY_MODELS, f"one of {list(USER_MOBILITY_MODELS)}"),
+            ("user_max_velocity_axis", self.user_max_velocity_axis >= 0, "a number >= 0"),
+            ("gauss_markov_memory", 0.0 <= self.gauss_markov_memory <= 1.0, "a number in [0, 1]"),
+            ("gauss_markov_sigma", self.gauss_markov_sigma >= 0, "a number >= 0"),
+        ]
+
+    def _channel_rules(self) -> list[tuple[str, bool, str]]:
+        ch = self.channel
+        angle = ch.half_power_angle_deg
+        return [
+            ("channel.lambertian_order", ch.lambertian_order >= 0, "a number >= 0"),
+            (
+                "channel.half_power_angle_deg",
+                angle is None or 0.0 < angle < 90.0,
+                "null or an angle in (0, 90) degrees",
+            ),
+            ("channel.pd_area", ch.pd_area > 0, "a number > 0 (m^2)"),
+            ("channel.filter_gain", ch.filter_gain >= 0, "a number >= 0"),
+            ("channel.refractive_index", ch.refractive_index > 0, "a number > 0"),
+            ("channel.field_of_view_deg", 0.0 < ch.field_of_view_deg < 90.0, "an angle in (0, 90) degrees"),
+            ("channel.responsivity", ch.responsivity > 0, "a number > 0 (A/W)"),
+            ("channel.bandwidth", ch.bandwidth > 0, "a number > 0 (Hz)"),
+            ("channel.noise_psd", ch.noise_psd > 0, "a number > 0 (A^2/Hz)"),
+        ]
+
+    def _allocation_rules(self) -> list[tuple[str, bool, str]]:
+        return [
+            ("max_users_per_uav", self.max_users_per_uav >= 1, "an integer >= 1"),
+            ("min_link_power", self.min_link_power >= 0, "a number >= 0 (W)"),
+            (
+                "max_uav_power",
+                self.max_uav_power > 0 and self.max_uav_power >= self.min_link_power,
+                f"a number > 0 and >= min_link_power={self.min_link_power} (W)",
+            ),
+            ("max_total_power", self.max_total_power > 0, "a number > 0 (W)"),
+            ("min_user_rate", self.min_user_rate >= 0, "a number >= 0 (b/s)"),
+            ("alpha", 0.0 <= self.alpha <= 1.0, "a number in [0, 1]"),
+            ("outage_penalty", self.outage_penalty >= 0, "a number >= 0"),
+            ("global_reward", self.global_reward in GLOBAL_REWARDS, f"one of {list(GLOBAL_REWARDS)}"),
+            ("reward_rate_reference", self.reward_rate_reference in RATE_REFERENCES, f"one of {list(RATE_REFERENCES)}"),
+            ("dtype", self.dtype in DTYPES, f"one of {list(DTYPES)}"),
+        ]
+
+
+def non_finite_problems(cfg: Any, prefix: str) -> list[str]:
+    """``key=value: allowed a finite number`` for every NaN or infinite float field (nested too)."""
+    problems = []
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        if is_dataclass(value):
+            problems += non_finite_problems(value, f"{prefix}{f.name}.")
+        elif isinstance(value, float) and not math.isfinite(value):
+            problems.append(f"{prefix}{f.name}={value!r}: allowed a finite number")
+    return problems
 
 
 def _lookup(obj: Any, dotted: str) -> Any:

@@ -76,7 +76,7 @@ class HeuristicPolicy:
         self,
         env,
         kmeans_iterations: int = 4,
-        coverage_margin: float = 2.0,
+        coverage_margin: float = 10.0,  # m; the best of a scan (docs/model.md, "Reference policies")
         power_grid: int = 8,
         comp_fill: bool = True,
         sinr_margin: float = 0.02,

@@ -11,4 +11,4 @@ hydra:
     dir: multirun/algorithms/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      algo: modified,maddpg,dec_maddpg,ddpg
+      algo: modified,modified_team,maddpg,dec_maddpg,ddpg

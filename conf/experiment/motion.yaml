@@ -13,4 +13,4 @@ hydra:
     dir: multirun/motion/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      scenario.motion: constant_acceleration,constant_velocity
+      scenario.motion: constant_acceleration,constant_velocity,constant_velocity_bounded

@@ -1,41 +1,6 @@
-# The SPEC defaults (uavvlc.config.ScenarioConfig); see docs/model.md for what each means.
-num_uavs: 3
-num_users: 9
-slots_per_frame: 100
-decisions_per_frame: 10
-frames_per_episode: 100
-slot_duration: 0.001
-motion: constant_acceleration
-max_acceleration_axis: 2.0
-max_velocity_axis: 10.0
-area_center_x: 25.0
-area_center_y: 25.0
-area_radius: 50.0
-altitude_min: 5.0
-altitude_max: 100.0
-user_mobility: gauss_markov
-user_max_velocity_axis: 5.0
-gauss_markov_memory: 0.8
-gauss_markov_sigma: 2.0
-channel:
-  lambertian_order: 1.0
-  half_power_angle_deg: null
-  pd_area: 0.0001
-  filter_gain: 1.0
-  refractive_index: 1.5
-  field_of_view_deg: 60.0
-  responsivity: 0.53
-  bandwidth: 20000000.0
-  noise_psd: 1.0e-22
-  inter_cell_interference: false
-comp: true
-max_users_per_uav: 3
-min_link_power: 0.1
-max_uav_power: 12.0
-max_total_power: 36.0
-min_user_rate: 100.0
-alpha: 0.8
-outage_penalty: 2.0
-reward_rate_reference: channel
-global_reward: interference
-dtype: float32
+# The SPEC defaults: every value is defined once, in uavvlc.config.ScenarioConfig (one commented
+# field each; docs/model.md says how each is read). Override any on the command line
+# (scenario.alpha=0.5) or in a preset beside this file (paper.yaml).
+defaults:
+  - scenario_schema
+  - _self_

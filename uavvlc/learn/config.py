@@ -13,24 +13,42 @@ from pathlib import Path
 
 from omegaconf import MISSING, OmegaConf
 
-from uavvlc.config import ConfigError, ScenarioConfig
+from uavvlc.config import ConfigError, ScenarioConfig, non_finite_problems
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the Hydra config tree, beside the package
-ALGORITHMS = ("modified", "maddpg", "dec_maddpg", "ddpg")
+# the algorithms are the options of conf/algo/ (each defined there once), the paper's first
+ALGORITHMS = tuple(
+    sorted((p.stem for p in (CONF_DIR / "algo").glob("*.yaml")), key=lambda name: (name != "modified", name))
+)
 CRITICS = ("decentralized", "centralized", "joint")
+POSITIVE_TRAIN_INTEGERS = (
+    "total_decisions",
+    "num_envs",
+    "batch_size",
+    "buffer_size",
+    "eval_every_frames",
+    "eval_envs",
+    "final_eval_envs",
+    "checkpoint_every_frames",
+)
+MAX_UPDATES_PER_DECISION = 64  # a frame of 8 scenarios x 10 decisions then owes at most 5,120 updates
 LOGGERS = ("csv", "wandb", "tensorboard")
 
 
 @dataclass
 class AlgoConfig:
-    """One of the four algorithms of SPEC 8, as a configuration of the one loss module."""
+    """One of the four algorithms of SPEC 8, as a configuration of the one loss module.
 
-    name: str = "modified"
+    What tells the algorithms apart is set in their ``conf/algo/<name>.yaml`` (``MISSING`` here);
+    the TD3 target smoothing of the global critics is SPEC 8's for every algorithm that has them.
+    """
+
+    name: str = MISSING
     # the per-agent critic: decentralized Q_f(o_f, a_f), centralized Q_f(o, a), or "joint" (ddpg:
     # one agent over the joint observation and action, with one critic on the team reward)
-    critic: str = "decentralized"
-    twin_global_critic: bool = True  # Q_G1, Q_G2(o, a) on r_G with TD3 targets
-    policy_delay: int = 2  # actors and targets change every d critic updates
+    critic: str = MISSING
+    twin_global_critic: bool = MISSING  # Q_G1, Q_G2(o, a) on r_G with TD3 targets
+    policy_delay: int = MISSING  # actors and targets change every d critic updates
     target_noise: float = 0.2  # target-policy smoothing of the global critics' targets
     target_noise_clip: float = 0.5
 
@@ -123,59 +141,58 @@ def register_configs() -> None:
 
 def validate_run(run: RunConfig) -> RunConfig:
     """Raise one ConfigError naming every bad key and its allowed values."""
-    problems: list[str] = []
-
-    def need(ok: bool, key: str, value, allowed: str) -> None:
-        if not ok:
-            problems.append(f"{key}={value!r}: allowed {allowed}")
-
-    algo, train = run.algo, run.train
-    need(algo.name in ALGORITHMS, "algo.name", algo.name, f"one of {list(ALGORITHMS)}")
-    need(algo.critic in CRITICS, "algo.critic", algo.critic, f"one of {list(CRITICS)}")
-    need(algo.policy_delay >= 1, "algo.policy_delay", algo.policy_delay, "an integer >= 1")
-    need(algo.target_noise >= 0, "algo.target_noise", algo.target_noise, "a number >= 0")
-    need(algo.target_noise_clip >= 0, "algo.target_noise_clip", algo.target_noise_clip, "a number >= 0")
-    for key in ("total_decisions", "num_envs", "batch_size", "buffer_size"):
-        need(getattr(train, key) >= 1, f"train.{key}", getattr(train, key), "an integer >= 1")
-    need(
-        train.init_random_decisions >= 0, "train.init_random_decisions", train.init_random_decisions, "an integer >= 0"
-    )
-    need(
-        train.batch_size <= train.buffer_size,
-        "train.batch_size",
-        train.batch_size,
-        f"at most train.buffer_size={train.buffer_size}",
-    )
-    need(train.updates_per_decision >= 0, "train.updates_per_decision", train.updates_per_decision, "a number >= 0")
-    for key in ("lr_actor", "lr_critic"):
-        need(getattr(train, key) > 0, f"train.{key}", getattr(train, key), "a number > 0")
-    need(0 <= train.gamma <= 1, "train.gamma", train.gamma, "a number in [0, 1]")
-    need(0 < train.tau <= 1, "train.tau", train.tau, "a number in (0, 1]")
-    for key in ("actor_hidden", "local_critic_hidden", "global_critic_hidden"):
-        sizes = list(getattr(train, key))
-        need(len(sizes) >= 1 and all(s >= 1 for s in sizes), f"train.{key}", sizes, "a non-empty list of integers >= 1")
-    need(
-        train.exploration_sigma_init >= train.exploration_sigma_end >= 0,
-        "train.exploration_sigma_end",
-        train.exploration_sigma_end,
-        f"a number in [0, exploration_sigma_init={train.exploration_sigma_init}]",
-    )
-    need(
-        0 < train.exploration_anneal_fraction <= 1,
-        "train.exploration_anneal_fraction",
-        train.exploration_anneal_fraction,
-        "a number in (0, 1]",
-    )
-    for key in ("eval_every_frames", "eval_envs", "final_eval_envs", "checkpoint_every_frames"):
-        need(getattr(train, key) >= 1, f"train.{key}", getattr(train, key), "an integer >= 1")
-    need(train.threads >= 0, "train.threads", train.threads, "an integer >= 0 (0: torch's default)")
-    need(run.logger.backend in LOGGERS, "logger.backend", run.logger.backend, f"one of {list(LOGGERS)}")
-    need(
-        run.logger.wandb_mode in ("offline", "online", "disabled"),
-        "logger.wandb_mode",
-        run.logger.wandb_mode,
-        "offline, online or disabled",
-    )
+    problems = non_finite_problems(run.algo, "algo.") + non_finite_problems(run.train, "train.")
+    for key, ok, allowed in (*_algo_rules(run.algo), *_train_rules(run.train), *_logger_rules(run.logger)):
+        if not ok and not any(p.startswith(f"{key}=") for p in problems):
+            section, name = key.split(".", 1)
+            value = getattr(getattr(run, section), name)
+            problems.append(f"{key}={list(value) if isinstance(value, list | tuple) else value!r}: allowed {allowed}")
     if problems:
         raise ConfigError("invalid run config:\n  " + "\n  ".join(problems))
     return run
+
+
+def _algo_rules(algo: AlgoConfig) -> list[tuple[str, bool, str]]:
+    return [
+        ("algo.name", algo.name in ALGORITHMS, f"one of {list(ALGORITHMS)}"),
+        ("algo.critic", algo.critic in CRITICS, f"one of {list(CRITICS)}"),
+        ("algo.policy_delay", algo.policy_delay >= 1, "an integer >= 1"),
+        ("algo.target_noise", algo.target_noise >= 0, "a number >= 0"),
+        ("algo.target_noise_clip", algo.target_noise_clip >= 0, "a number >= 0"),
+    ]
+
+
+def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
+    rules = [(f"train.{key}", getattr(hp, key) >= 1, "an integer >= 1") for key in POSITIVE_TRAIN_INTEGERS]
+    sizes = {key: list(getattr(hp, key)) for key in ("actor_hidden", "local_critic_hidden", "global_critic_hidden")}
+    rules += [
+        (f"train.{key}", len(value) >= 1 and all(s >= 1 for s in value), "a non-empty list of integers >= 1")
+        for key, value in sizes.items()
+    ]
+    return rules + [
+        ("train.init_random_decisions", hp.init_random_decisions >= 0, "an integer >= 0"),
+        ("train.batch_size", hp.batch_size <= hp.buffer_size, f"at most train.buffer_size={hp.buffer_size}"),
+        (
+            "train.updates_per_decision",
+            0 <= hp.updates_per_decision <= MAX_UPDATES_PER_DECISION,
+            f"a number in [0, {MAX_UPDATES_PER_DECISION}] (the work per frame must be bounded)",
+        ),
+        ("train.lr_actor", hp.lr_actor > 0, "a number > 0"),
+        ("train.lr_critic", hp.lr_critic > 0, "a number > 0"),
+        ("train.gamma", 0 <= hp.gamma <= 1, "a number in [0, 1]"),
+        ("train.tau", 0 < hp.tau <= 1, "a number in (0, 1]"),
+        (
+            "train.exploration_sigma_end",
+            hp.exploration_sigma_init >= hp.exploration_sigma_end >= 0,
+            f"a number in [0, exploration_sigma_init={hp.exploration_sigma_init}]",
+        ),
+        ("train.exploration_anneal_fraction", 0 < hp.exploration_anneal_fraction <= 1, "a number in (0, 1]"),
+        ("train.threads", hp.threads >= 0, "an integer >= 0 (0: torch's default)"),
+    ]
+
+
+def _logger_rules(logger: LoggerConfig) -> list[tuple[str, bool, str]]:
+    return [
+        ("logger.backend", logger.backend in LOGGERS, f"one of {list(LOGGERS)}"),
+        ("logger.wandb_mode", logger.wandb_mode in ("offline", "online", "disabled"), "offline, online or disabled"),
+    ]

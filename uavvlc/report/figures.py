@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from uavvlc.report.experiments import Experiment
 from uavvlc.report.formatting import fmt
 from uavvlc.report.stats import LEVEL, Estimate, mean_ci, t_quantile
-from uavvlc.report.sweep import METRIC_LABEL, TABLE_METRICS, Experiment, Job, Variant, _num, _reference_groups
+from uavvlc.report.sweep import METRIC_LABEL, TABLE_METRICS, Job, Variant, as_number, reference_groups
 
 
 def _pyplot():
@@ -75,7 +76,7 @@ def _plot_curves(ax, variants: list[Variant], names: dict, metric: str, colours:
 def _single_reference(variants: list[Variant], name: str, kind: str = "references") -> Estimate | None:
     """The reference's eval reward (``kind``: episode ``references`` or ``steady_references``) when
     all the variants share one reference setting."""
-    groups = _reference_groups(variants)
+    groups = reference_groups(variants)
     if len(groups) != 1:
         return None
     (jobs,) = groups.values()
@@ -89,9 +90,9 @@ def _display_names(exp: Experiment | None, variants: list[Variant]) -> dict:
         if exp is None:
             name = variant.label
         elif exp.name == "alpha_sweep":
-            name = f"α = {fmt(_num(fv.get('scenario.alpha')), 3)}"
+            name = f"α = {fmt(as_number(fv.get('scenario.alpha')), 3)}"
         elif exp.name == "min_rate_sweep":
-            name = f"R_min = {fmt(_num(fv.get('scenario.min_user_rate')), 3)} b/s"
+            name = f"R_min = {fmt(as_number(fv.get('scenario.min_user_rate')), 3)} b/s"
         elif exp.name == "algorithms":
             name = str(fv.get("algo.name"))
         elif exp.name == "comp":
@@ -114,7 +115,7 @@ def _display_names(exp: Experiment | None, variants: list[Variant]) -> dict:
 def _colours(variants: list[Variant], factor: str | None = None) -> dict:
     plt = _pyplot()
     if factor:
-        values = [_num(v.factor_values.get(factor)) for v in variants]
+        values = [as_number(v.factor_values.get(factor)) for v in variants]
         finite = [x for x in values if x is not None]
         if finite:
             lo, hi = min(finite), max(finite)
@@ -163,7 +164,7 @@ def figure_min_rate(variants: list[Variant], out: Path, stem: str):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4))
     drawn = False
-    positive = all((_num(v.factor_values.get("scenario.min_user_rate")) or 0) > 0 for v in variants if v.ok_jobs)
+    positive = all((as_number(v.factor_values.get("scenario.min_user_rate")) or 0) > 0 for v in variants if v.ok_jobs)
     for source, marker, label in (
         ("steady_eval", "d-", "steady-state eval"),
         ("final_eval", "s--", "episode-mean eval"),
@@ -171,7 +172,7 @@ def figure_min_rate(variants: list[Variant], out: Path, stem: str):
     ):
         xs, ys, errs = [], [], []
         for variant in variants:
-            x = _num(variant.factor_values.get("scenario.min_user_rate"))
+            x = as_number(variant.factor_values.get("scenario.min_user_rate"))
             est = variant.estimate(source, "total_rate_mbps")
             if x is None or est.n == 0:
                 continue
@@ -213,7 +214,7 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
     markers = "osD^vP*Xh<>"
     fm_values = sorted(
         {
-            (_num(v.factor_values.get("scenario.num_uavs")), _num(v.factor_values.get("scenario.num_users")))
+            (as_number(v.factor_values.get("scenario.num_uavs")), as_number(v.factor_values.get("scenario.num_users")))
             for v in shown
         },
         key=lambda t: tuple(-1 if x is None else x for x in t),
@@ -222,9 +223,9 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
         fv = variant.factor_values
         power = variant.estimate("final_window", "total_power_w")
         rate = variant.estimate("final_window", "total_rate_mbps")
-        alpha = _num(fv.get("scenario.alpha"))
+        alpha = as_number(fv.get("scenario.alpha"))
         colour = cmap(alpha if alpha is not None else 0.5)
-        fm = (_num(fv.get("scenario.num_uavs")), _num(fv.get("scenario.num_users")))
+        fm = (as_number(fv.get("scenario.num_uavs")), as_number(fv.get("scenario.num_users")))
         filled = fv.get("scenario.comp") is not False
         ax.errorbar(
             power.mean,
@@ -318,24 +319,16 @@ def figure_trajectories(traj: dict, out: Path, stem: str, title: str):
     return _save(fig, out, stem)
 
 
-def _figures(exp: Experiment | None, name: str, variants: list[Variant], root: Path) -> list[Path]:
+def experiment_figures(exp: Experiment | None, name: str, variants: list[Variant], root: Path) -> list[Path]:
+    """The figure an experiment's record asks for (curves of the table's metrics for a generic one)."""
     if exp is None:
         return figure_curves(variants, None, TABLE_METRICS, root, f"{_safe(name)}_curves", f"{name}")
-    stem = f"{exp.id.lower()}_{exp.name}"
-    if exp.name == "alpha_sweep":
-        metrics = ("reward", "total_rate_mbps", "total_power_w")
-        return figure_curves(variants, exp, metrics, root, stem, "E1: convergence over alpha", "scenario.alpha")
-    if exp.name == "min_rate_sweep":
+    stem, figure = f"{exp.id.lower()}_{exp.name}", exp.figure
+    if figure.kind == "min_rate":
         return figure_min_rate(variants, root, stem)
-    if exp.name == "algorithms":
-        return figure_curves(variants, exp, ("reward",), root, stem, "E3: algorithms")
-    if exp.name == "comp":
-        return figure_curves(variants, exp, ("reward", "total_rate_mbps"), root, stem, "E4: CoMP vs non-CoMP")
-    if exp.name == "grid":
+    if figure.kind == "grid":
         return figure_grid(variants, root, stem)
-    if exp.name == "motion":
-        return figure_curves(variants, exp, ("reward",), root, stem, "E6: acceleration vs velocity")
-    return []
+    return figure_curves(variants, exp, figure.metrics, root, stem, figure.title, figure.colour_by)
 
 
 def _safe(name: str) -> str:

@@ -9,27 +9,26 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from uavvlc.report.figures import TRAJECTORY_DECISIONS, _figures, figure_trajectories, rollout_trajectories
+from uavvlc.report.experiments import EXPERIMENTS, Experiment, PairwiseClaim
+from uavvlc.report.figures import TRAJECTORY_DECISIONS, experiment_figures, figure_trajectories, rollout_trajectories
 from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
+from uavvlc.report.overrides import canon
 from uavvlc.report.stats import LEVEL, mean_ci, relative_effect, slope_ci, spearman, verdict
 from uavvlc.report.sweep import (
-    EXPERIMENTS,
     IGNORED_OVERRIDES,
     IGNORED_PREFIXES,
     METRIC_LABEL,
     REFERENCES,
     SOURCES,
     TABLE_METRICS,
-    Experiment,
     Job,
     Sweep,
     SweepPlan,
     Variant,
-    _lookup,
-    _num,
-    _reference_groups,
-    canon,
+    as_number,
+    lookup,
     read_sweep,
+    reference_groups,
 )
 
 
@@ -196,7 +195,7 @@ def _trend_claim(
         for source, label in SOURCES.items():
             xs, ys, mx, my, skipped = [], [], [], [], 0
             for variant in group:
-                x = _num(variant.factor_values.get(factor))
+                x = as_number(variant.factor_values.get(factor))
                 values = variant.values(source, metric)
                 if x is None or not values:
                     continue
@@ -228,39 +227,14 @@ def _trend_claim(
 
 
 def claims_for(exp: Experiment, variants: list[Variant]) -> list[Claim]:
-    if exp.name == "motion":
-        return [
-            _pairwise_claim(
-                variants,
-                exp,
-                "constant_acceleration",
-                ["constant_velocity", "constant_velocity_bounded"],
-                "Constant acceleration gives about +8% reward over constant velocity (E6): against the "
-                "instant-jump baseline [D3] and the bounded one [D3b] (velocity changes at most as fast "
-                "as constant acceleration could change it in a frame).",
-                0.08,
-            )
-        ]
-    if exp.name == "comp":
-        return [_pairwise_claim(variants, exp, True, [False], "CoMP gives about +12% reward over non-CoMP (E4).", 0.12)]
-    if exp.name == "algorithms":
-        return [
-            _pairwise_claim(
-                variants,
-                exp,
-                "modified",
-                ["maddpg", "dec_maddpg", "ddpg"],
-                "The proposed (modified) MADDPG earns more reward than MADDPG, dec-MADDPG and DDPG (E3).",
-                None,
-            )
-        ]
-    if exp.name == "min_rate_sweep":
-        return [
-            _trend_claim(variants, exp, "total_rate_mbps", -1, "The total rate falls as R_min rises (E2).", log_x=True)
-        ]
-    if exp.name == "alpha_sweep":
-        return [_trend_claim(variants, exp, "total_power_w", +1, "The power rises with alpha (E1).", log_x=False)]
-    return []
+    """The experiment's claims (its record's), each measured on ``variants`` with a verdict."""
+    out = []
+    for claim in exp.claims:
+        if isinstance(claim, PairwiseClaim):
+            out.append(_pairwise_claim(variants, exp, claim.better, list(claim.against), claim.text, claim.size))
+        else:
+            out.append(_trend_claim(variants, exp, claim.metric, claim.direction, claim.text, claim.log_x))
+    return out
 
 
 def _table(variants: list[Variant], source: str, plan: SweepPlan | None) -> list[str]:
@@ -276,7 +250,7 @@ def _table(variants: list[Variant], source: str, plan: SweepPlan | None) -> list
         lines.append("| " + " | ".join([variant.label, ok_cell, bad_cell, *cells]) + " |")
     if source == "final_window":
         return lines  # the references are evaluations: in the evaluation tables
-    groups = _reference_groups(variants)
+    groups = reference_groups(variants)
     kind = "steady_references" if source == "steady_eval" else "references"
     for ref in REFERENCES:
         if len(groups) <= 1:
@@ -314,7 +288,7 @@ def _figure_links(paths: list[Path], root: Path) -> list[str]:
 def _setting_notes(exp: Experiment, variants: list[Variant]) -> list[str]:
     notes = []
     for path, wanted in exp.spec_setting.items():
-        seen = {canon(_lookup(j.config, path)) for v in variants for j in v.ok_jobs if j.config}
+        seen = {canon(lookup(j.config, path)) for v in variants for j in v.ok_jobs if j.config}
         if seen and seen != {canon(wanted)}:
             notes.append(
                 f"Note: SPEC 10 runs this at {path}={canon(wanted)}; these runs have {', '.join(sorted(seen))}."
@@ -361,35 +335,9 @@ def build_report(
 
     all_verdicts = []
     for name, variants in sweep.variants.items():
-        exp = EXPERIMENTS.get(name)
-        heading = f"{exp.id}: {exp.title} (`{name}`)" if exp else f"Experiment `{name}` (not one of SPEC 10's: generic)"
-        md += [f"## {heading}", ""]
-        if exp:
-            md += _setting_notes(exp, variants)
-        if variants and variants[0].common:
-            md += [
-                "Overrides shared by all its variants: " + ", ".join(f"`{k}={v}`" for k, v in variants[0].common),
-                "",
-            ]
-        budget = _budget_line(variants)
-        if budget:
-            md += [budget, ""]
-        for source, title in SOURCES.items():
-            md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
-            md += _table(variants, source, sweep.plan)
-            md.append("")
-        bad = [j for v in variants for j in v.jobs if not j.ok]
-        if bad:
-            md += ["Runs not used:", ""]
-            md += [f"- `{j.path.relative_to(root).as_posix()}` (seed {j.seed}): {j.status}; {j.note}" for j in bad]
-            md.append("")
-        if exp:
-            claims = claims_for(exp, variants)
-            for claim in claims:
-                md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**", ""] + claim.lines + [""]
-                all_verdicts.append((exp.id, claim.text, claim.verdict))
-        paths = _figures(exp, name, variants, root)
-        md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
+        section, verdicts = _experiment_section(name, variants, sweep, root)
+        md += section
+        all_verdicts += verdicts
 
     if sweep.unidentified:
         md += ["## Job folders whose variant is unknown", ""]
@@ -406,6 +354,35 @@ def build_report(
     out = root / "report.md"
     out.write_text("\n".join(md) + "\n")
     return out
+
+
+def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: Path) -> tuple[list[str], list]:
+    """One experiment's part of report.md (tables, unused runs, claims, figures) and its verdicts."""
+    exp = EXPERIMENTS.get(name)
+    heading = f"{exp.id}: {exp.title} (`{name}`)" if exp else f"Experiment `{name}` (not one of SPEC 10's: generic)"
+    md, verdicts = [f"## {heading}", ""], []
+    if exp:
+        md += _setting_notes(exp, variants)
+    if variants and variants[0].common:
+        md += ["Overrides shared by all its variants: " + ", ".join(f"`{k}={v}`" for k, v in variants[0].common), ""]
+    budget = _budget_line(variants)
+    if budget:
+        md += [budget, ""]
+    for source, title in SOURCES.items():
+        md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
+        md += _table(variants, source, sweep.plan)
+        md.append("")
+    bad = [j for v in variants for j in v.jobs if not j.ok]
+    if bad:
+        md += ["Runs not used:", ""]
+        md += [f"- `{j.path.relative_to(root).as_posix()}` (seed {j.seed}): {j.status}; {j.note}" for j in bad]
+        md.append("")
+    for claim in claims_for(exp, variants) if exp else []:
+        md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**", ""] + claim.lines + [""]
+        verdicts.append((exp.id, claim.text, claim.verdict))
+    paths = experiment_figures(exp, name, variants, root)
+    md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
+    return md, verdicts
 
 
 def _status_counts(jobs: list[Job]) -> str:

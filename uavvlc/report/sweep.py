@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uavvlc.report.experiments import EXPERIMENTS, Experiment, typed
+from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
 from uavvlc.report.stats import Estimate, mean_ci
 
 TABLE_METRICS = ("reward", "total_rate_mbps", "total_power_w", "outage")
@@ -54,72 +56,6 @@ SOURCES = {
 }
 
 
-# --------------------------------------------------------------------------------------------
-# the experiments of SPEC 10
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Experiment:
-    id: str
-    name: str
-    title: str
-    factors: tuple[str, ...]  # resolved-config paths that tell the variants apart
-    override_keys: tuple[str, ...]  # override keys that set them
-    spec_values: dict = field(default_factory=dict)  # factor path -> the values SPEC 10 lists
-    spec_setting: dict = field(default_factory=dict)  # config path -> SPEC 10's fixed value
-
-
-EXPERIMENTS = {
-    "alpha_sweep": Experiment(
-        "E1",
-        "alpha_sweep",
-        "reward, rate and power convergence over alpha",
-        ("scenario.alpha",),
-        ("scenario.alpha",),
-        {"scenario.alpha": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]},
-    ),
-    "min_rate_sweep": Experiment(
-        "E2",
-        "min_rate_sweep",
-        "total rate against the minimum rate R_min",
-        ("scenario.min_user_rate",),
-        ("scenario.min_user_rate",),
-    ),
-    "algorithms": Experiment(
-        "E3",
-        "algorithms",
-        "modified MADDPG against MADDPG, dec-MADDPG and DDPG",
-        ("algo.name",),
-        ("algo", "algo.name"),
-        {"algo.name": ["modified", "maddpg", "dec_maddpg", "ddpg"]},
-    ),
-    "comp": Experiment(
-        "E4",
-        "comp",
-        "CoMP against non-CoMP",
-        ("scenario.comp",),
-        ("scenario.comp",),
-        {"scenario.comp": [True, False]},
-        {"scenario.num_uavs": 5, "scenario.num_users": 15},
-    ),
-    "grid": Experiment(
-        "E5",
-        "grid",
-        "rate against power over F, M, alpha and CoMP",
-        ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
-        ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
-    ),
-    "motion": Experiment(
-        "E6",
-        "motion",
-        "constant acceleration against constant velocity",
-        ("scenario.motion",),
-        ("scenario.motion",),
-        {"scenario.motion": ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"]},
-        {"scenario.alpha": 0.8},
-    ),
-}
-
-
 GENERIC = "generic"
 
 
@@ -138,81 +74,6 @@ def _ignored(key: str) -> bool:
 # --------------------------------------------------------------------------------------------
 # reading a sweep
 # --------------------------------------------------------------------------------------------
-def canon(value) -> str:
-    """One spelling per value: numbers as %.12g, booleans true/false, the rest as text."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        return format(float(value), ".12g")
-    if value is None:
-        return "null"
-    if not isinstance(value, str):
-        return json.dumps(value, sort_keys=True)
-    text = value.strip()
-    if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"":
-        return text[1:-1]
-    if text.lower() in ("true", "false"):
-        return text.lower()
-    if text.lower() in ("null", "none", "~"):
-        return "null"
-    try:
-        return format(float(text), ".12g")
-    except ValueError:
-        return text
-
-
-def parse_override(text: str) -> tuple[str, str]:
-    """``+key=value`` -> (key, value); a deletion ``~key`` keeps its tilde."""
-    text = str(text).strip()
-    if text.startswith("~"):
-        return text, ""
-    key, _, value = text.partition("=")
-    return key.lstrip("+"), value
-
-
-def _split_top(text: str) -> list[str]:
-    """Split at commas outside brackets and quotes."""
-    parts, depth, quote, start = [], 0, None, 0
-    for i, ch in enumerate(text):
-        if quote:
-            quote = None if ch == quote else quote
-        elif ch in "'\"":
-            quote = ch
-        elif ch in "([{":
-            depth += 1
-        elif ch in ")]}":
-            depth -= 1
-        elif ch == "," and depth == 0:
-            parts.append(text[start:i])
-            start = i + 1
-    parts.append(text[start:])
-    return [p.strip() for p in parts]
-
-
-def expand_sweep_value(value) -> list[str] | None:
-    """The canonical values a Hydra sweep value stands for (None: a form this reader does not expand)."""
-    if not isinstance(value, str):
-        return [canon(value)]
-    text = value.strip()
-    call = re.fullmatch(r"(\w+)\((.*)\)", text)
-    if call:
-        fn, args = call.group(1), _split_top(call.group(2))
-        if fn == "choice":
-            return [canon(a) for a in args]
-        if fn == "range":
-            try:
-                nums = [float(a.split("=")[-1]) for a in args]
-            except ValueError:
-                return None
-            start, stop, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (*nums[:2], nums[2] if len(nums) > 2 else 1)
-            if step == 0:
-                return None
-            count = max(0, math.ceil((stop - start) / step - 1e-9))
-            return [canon(start + i * step) for i in range(count)]
-        return None
-    return [canon(p) for p in _split_top(text)]
-
-
 @dataclass
 class Job:
     path: Path
@@ -244,7 +105,7 @@ def _read_yaml(path: Path):
         return None
 
 
-def _lookup(cfg: dict | None, dotted: str):
+def lookup(cfg: dict | None, dotted: str):
     node = cfg
     for part in dotted.split("."):
         if not isinstance(node, dict) or part not in node:
@@ -311,17 +172,26 @@ def _folder_overrides(name: str) -> list[str] | None:
 
 
 def _expected_frames(cfg: dict | None) -> int | None:
-    total = _lookup(cfg, "train.total_decisions")
-    envs = _lookup(cfg, "train.num_envs")
-    per_frame = _lookup(cfg, "scenario.decisions_per_frame")
+    total = lookup(cfg, "train.total_decisions")
+    envs = lookup(cfg, "train.num_envs")
+    per_frame = lookup(cfg, "scenario.decisions_per_frame")
     if not all(isinstance(v, int) and v > 0 for v in (total, envs, per_frame)):
         return None
     return max(1, total // (envs * per_frame))
 
 
 def load_job(path: Path) -> Job:
-    files = [p for p in path.rglob("*") if p.is_file()]
+    """One job folder: who it is (overrides, config, seed, variant key) and what it reached."""
     job = Job(path=path, status="failed")
+    _read_identity(job, path)
+    if not any(p.is_file() for p in path.rglob("*")):
+        job.status, job.note = "not started", "empty folder"
+        return job
+    _read_results(job, path)
+    return job
+
+
+def _read_identity(job: Job, path: Path) -> None:
     overrides = _read_yaml(path / ".hydra" / "overrides.yaml")
     if isinstance(overrides, list):
         job.overrides, job.overrides_from = [str(o) for o in overrides], ".hydra/overrides.yaml"
@@ -335,34 +205,35 @@ def load_job(path: Path) -> Job:
             job.config = cfg
             break
     parsed = [parse_override(o) for o in job.overrides or []]
-    experiment = _lookup(job.config, "experiment")
-    if not experiment:
-        experiment = next((v for k, v in parsed if k == "experiment"), None)
+    experiment = lookup(job.config, "experiment") or next((v for k, v in parsed if k == "experiment"), None)
     job.experiment = str(experiment) if experiment else None
-    seed = _lookup(job.config, "seed")
+    seed = lookup(job.config, "seed")
     if seed is None:
         seed = next((v for k, v in parsed if k == "seed"), None)
     try:
         job.seed = int(float(seed)) if seed is not None else None
-    except ValueError:
+    except (TypeError, ValueError):
         job.seed = None
     if job.overrides is not None:
         job.key = tuple(sorted((k, canon(v)) for k, v in parsed if not _ignored(k)))
 
-    if not files:
-        job.status, job.note = "not started", "empty folder"
-        return job
+
+def _read_results(job: Job, path: Path) -> None:
     summary_path = path / "summary.json"
     if summary_path.exists():
         try:
-            job.summary = json.loads(summary_path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
             job.note = f"unreadable summary.json ({err})"
-            return job
+            return
+        if not isinstance(summary, dict):
+            job.note = f"summary.json holds a JSON {type(summary).__name__}, not an object"
+            return
+        job.summary = summary
     if (path / "metrics.csv").exists():
         try:
             job.curves = read_metrics(path / "metrics.csv")
-        except (OSError, csv.Error) as err:
+        except (OSError, UnicodeDecodeError, csv.Error) as err:
             job.note = f"unreadable metrics.csv ({err})"
     if job.summary is None:
         error = path / "error.txt"
@@ -371,13 +242,13 @@ def load_job(path: Path) -> Job:
             job.note = f"error.txt: {lines[-1] if lines else '(empty)'}"
         else:
             job.note = "no summary.json (failed, killed, or still running)"
-        return job
+        return
     frames, expected = job.summary.get("frames"), _expected_frames(job.config)
     if str(job.summary.get("checkpoint", "")).endswith("last.pt") or (
         expected is not None and isinstance(frames, int) and frames < expected
     ):
         job.status, job.note = "incomplete", f"stopped early: {frames} of {expected or '?'} frames"
-        return job
+        return
     job.status = "ok"
     job.final_window = final_window_means(job.curves)
     if "reward" not in job.final_window and isinstance(job.summary.get("last_frames_reward"), int | float):
@@ -386,9 +257,8 @@ def load_job(path: Path) -> Job:
     job.steady_eval = steady_part(job.final_eval)
     job.references = {name: _clean_eval(job.summary.get(key)) or None for name, key in REFERENCES.items()}
     job.steady_references = {
-        name: steady_part(block) or None if block else None for name, block in job.references.items()
+        name: (steady_part(block) or None) if block else None for name, block in job.references.items()
     }
-    return job
 
 
 def _natural(path: Path):
@@ -435,10 +305,10 @@ def read_plan(sweep: Path) -> SweepPlan | None:
         return None
     hydra_cfg = data.get("hydra") or {}
     dims: dict[str, list[str] | None] = {}
-    params = _lookup(hydra_cfg, "sweeper.params") or {}
+    params = lookup(hydra_cfg, "sweeper.params") or {}
     for key, value in params.items() if isinstance(params, dict) else []:
         dims[parse_override(f"{key}=")[0]] = expand_sweep_value(value)
-    for text in _lookup(hydra_cfg, "overrides.task") or []:  # the command line wins over sweeper.params
+    for text in lookup(hydra_cfg, "overrides.task") or []:  # the command line wins over sweeper.params
         key, value = parse_override(text)
         dims[key] = expand_sweep_value(value)
     experiment = data.get("experiment") or (dims.get("experiment") or [None])[0]
@@ -486,18 +356,8 @@ def _factor_from_key(key: tuple, exp: Experiment, factor: str):
     names = {factor} | ({"algo", "algo.name"} if factor == "algo.name" else set())
     for k, v in key:
         if k in names:
-            return _typed(v)
+            return typed(v)
     return None
-
-
-def _typed(text: str):
-    text = canon(text)
-    if text in ("true", "false"):
-        return text == "true"
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 @dataclass
@@ -547,7 +407,7 @@ def read_sweep(root: Path) -> Sweep:
         for variant in variants:
             cfg = next((j.config for j in variant.jobs if j.config), None)
             for factor in exp.factors:
-                value = _lookup(cfg, factor) if cfg else None
+                value = lookup(cfg, factor) if cfg else None
                 variant.factor_values[factor] = (
                     value if value is not None else _factor_from_key(variant.key, exp, factor)
                 )
@@ -577,7 +437,7 @@ def _sort_key(exp: Experiment, variant: Variant):
     return (*parts, variant.label)
 
 
-def _reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
+def reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
     """Ok jobs grouped by the setting their references ran in (scenario and held-out seeds)."""
     groups: dict[str, list[Job]] = {}
     for variant in variants:
@@ -585,13 +445,13 @@ def _reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
             cfg = job.config or {}
             setting = {
                 "scenario": cfg.get("scenario"),
-                "eval": [_lookup(cfg, f"train.{k}") for k in ("eval_seed", "final_eval_envs")],
+                "eval": [lookup(cfg, f"train.{k}") for k in ("eval_seed", "final_eval_envs")],
             }
             groups.setdefault(json.dumps(setting, sort_keys=True, default=str), []).append(job)
     return groups
 
 
-def _num(value) -> float | None:
+def as_number(value) -> float | None:
     if isinstance(value, bool) or value is None:
         return None
     try:
