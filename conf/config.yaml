@@ -15,7 +15,11 @@ progress: true
 
 hydra:
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}
+    # the seed and microseconds in the name: two runs started in the same second do not collide
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${algo.name}_seed${seed}
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${short_dirname:${hydra.job.override_dirname}}
+  callbacks:
+    failed_jobs:  # a sweep with a failed job exits with status 1 (uavvlc/learn/sweep_status.py)
+      _target_: uavvlc.learn.sweep_status.FailedJobsExitStatus

@@ -155,6 +155,9 @@ def draw_state(rng: random.Random, cfg: ScenarioConfig, slot: int) -> dict[str, 
                 sp = rng.uniform(1.0, umax)
                 vel[0] = vel[0] * 0.3 + sp * math.cos(th)
                 vel[1] = vel[1] * 0.3 + sp * math.sin(th)
+            speed = math.hypot(vel[0], vel[1])
+            if speed > umax * math.sqrt(2):  # a reflection keeps the speed: at most the clipped draw's
+                vel = [v * umax * math.sqrt(2) / speed for v in vel]
         if m > 0 and rng.random() < 0.15:  # duplicate of user 0: exactly equal gains
             x, y = w[0][0], w[0][1]
             if rng.random() < 0.5:

@@ -93,19 +93,19 @@ TINY = [
 ]
 
 
-def multirun(tmp_path, launcher, sweep):
+def multirun(tmp_path, launcher, sweep, status=0):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}"]
     if launcher == "submitit_local":
         command.append("hydra.launcher.timeout_min=5")
     done = subprocess.run([*command, *TINY, *sweep], capture_output=True, text=True, env=env, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert done.returncode == status, done.stderr[-3000:]
+    return sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith(".")), done
 
 
 @pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
 def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
-    folders = multirun(tmp_path, launcher, ["seed=0,1"])
+    folders, _ = multirun(tmp_path, launcher, ["seed=0,1"])
     assert len(folders) == 2
     for folder in folders:
         summary = json.loads((folder / "summary.json").read_text())
@@ -119,7 +119,9 @@ def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
 
 
 def test_a_failing_job_does_not_stop_the_others(tmp_path):
-    folders = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"])
+    # the others go on, and the sweep's exit status says a job failed
+    folders, done = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"], status=1)
+    assert "1 job(s) of the sweep failed" in done.stdout
     assert len(folders) == 2
     ok = [f for f in folders if (f / "summary.json").exists()]
     failed = [f for f in folders if (f / "error.txt").exists()]

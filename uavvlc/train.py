@@ -7,37 +7,69 @@ summary line. Everything it runs lives in :mod:`uavvlc.learn`.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError
+from uavvlc.learn import checkpoint
+from uavvlc.learn.checkpoint import CheckpointError
 from uavvlc.learn.config import CONF_DIR, RunConfig, register_configs
 from uavvlc.learn.dashboard import check_logger_available
 from uavvlc.learn.experiment import Experiment
-from uavvlc.learn.run_config import to_run_config
+from uavvlc.learn.run_config import resume_config, to_run_config
 from uavvlc.learn.summary import summary_line
 
 register_configs()
 
 
-def train(cfg: DictConfig | RunConfig, output_dir: str | Path, stop_after_frames: int | None = None) -> dict:
+def train(
+    cfg: DictConfig | RunConfig,
+    output_dir: str | Path,
+    stop_after_frames: int | None = None,
+    overrides: list[str] | None = None,
+    hydra_dir: str | Path | None = None,
+) -> dict:
     """Run one training job into ``output_dir``; returns its summary (also written as summary.json).
 
+    With ``resume=PATH`` the run continues under its checkpoint's config: ``overrides`` (the
+    command line's) may change only what cannot change its numbers (``RESUME_ALLOWED``), and
+    nothing is written into the run folder before the checkpoint has loaded and matched.
+    ``hydra_dir``: the run's ``.hydra`` folder (kept in its checkpoints, restored on a resume).
     ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
     """
     run = to_run_config(cfg)
+    saved = None
+    if run.resume:
+        saved = checkpoint.load(run.resume)
+        restore_run_files(hydra_dir, saved.get("run_files") or {})  # Hydra rewrote them for this attempt
+        run = resume_config(saved["config"], run, overrides)
     check_logger_available(run.logger.backend)
     out = Path(output_dir)
-    experiment = Experiment(run, out, stop_after_frames=stop_after_frames)
-    if run.resume:
-        from uavvlc.learn import checkpoint
-
-        experiment.load_state_dict(checkpoint.load(run.resume))
+    experiment = Experiment(run, out, stop_after_frames=stop_after_frames, run_files=read_run_files(hydra_dir))
+    if saved is not None:
+        experiment.load_state_dict(saved)
     out.mkdir(parents=True, exist_ok=True)
     OmegaConf.save(OmegaConf.structured(run), out / "config.yaml")  # the resolved config, also outside Hydra
     return experiment.fit()
+
+
+def read_run_files(hydra_dir: str | Path | None) -> dict[str, str]:
+    """The texts of a run's Hydra metadata (``.hydra/*.yaml``)."""
+    if hydra_dir is None or not Path(hydra_dir).is_dir():
+        return {}
+    return {path.name: path.read_text() for path in sorted(Path(hydra_dir).glob("*.yaml"))}
+
+
+def restore_run_files(hydra_dir: str | Path | None, files: dict[str, str]) -> None:
+    """Put back the original run's Hydra metadata (the report groups runs by its overrides)."""
+    if hydra_dir is None or not files:
+        return
+    Path(hydra_dir).mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (Path(hydra_dir) / name).write_text(text)
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
@@ -51,11 +83,12 @@ def main(cfg: DictConfig) -> float | None:
 
     hydra_cfg = HydraConfig.get()
     output_dir = Path(hydra_cfg.runtime.output_dir)
+    hydra_dir = output_dir / hydra_cfg.output_subdir if hydra_cfg.output_subdir else None
     try:
-        summary = train(cfg, output_dir)
+        summary = train(cfg, output_dir, overrides=list(hydra_cfg.overrides.task), hydra_dir=hydra_dir)
     except Exception as err:
         if hydra_cfg.mode != RunMode.MULTIRUN:
-            if isinstance(err, ConfigError):
+            if isinstance(err, ConfigError | CheckpointError):
                 raise SystemExit(str(err)) from None
             raise
         # in a sweep, one failed job must not stop or corrupt the others: record it and go on
@@ -64,6 +97,8 @@ def main(cfg: DictConfig) -> float | None:
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
         return None
     print(summary_line(summary))
+    if summary["stopped_by"] in signal.Signals.__members__:  # 128 + N after signal N: nothing more runs
+        raise SystemExit(128 + signal.Signals[summary["stopped_by"]].value)
     return summary["final_eval"]["steady_reward"] if summary["final_eval"] else None
 
 

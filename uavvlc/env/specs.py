@@ -19,9 +19,9 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from uavvlc.config import ScenarioConfig
 from uavvlc.env.actions import ACTION_HIGH, ACTION_LOW
 from uavvlc.env.observation import observation_dim
+from uavvlc.env.state import STATE_KEYS
 
 GROUP = "agents"
-STATE_KEYS = ("uav_position", "uav_velocity", "uav_acceleration", "user_position", "user_velocity", "slot")
 LINK_INFO_KEYS = ("channel_gain", "power", "sinr", "link_rate", "interference_intra", "interference_inter")
 SCALAR_INFO_KEYS = ("total_rate", "total_power", "outage_fraction", "comp_users", "served_users", "boundary_hits")
 AGENT_INFO_KEYS = ("rate", "power", "served_users", "boundary_hits")  # per UAV, [B, F, 1]

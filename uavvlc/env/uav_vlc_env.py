@@ -21,18 +21,10 @@ from uavvlc.config import ScenarioConfig
 from uavvlc.env import dynamics
 from uavvlc.env.actions import ACTION_HIGH, ACTION_LOW, ActionLayout, layout_of
 from uavvlc.env.channel import channel_gain
-from uavvlc.env.kinematics import uniform_in_disk
 from uavvlc.env.layout import batch_first, batch_last
 from uavvlc.env.observation import ObservationMap
-from uavvlc.env.specs import (
-    AGENT_INFO_KEYS,
-    DONE_FLAGS,
-    GROUP,
-    LINK_INFO_KEYS,
-    SCALAR_INFO_KEYS,
-    STATE_KEYS,
-    make_specs,
-)
+from uavvlc.env.specs import AGENT_INFO_KEYS, DONE_FLAGS, GROUP, LINK_INFO_KEYS, SCALAR_INFO_KEYS, make_specs
+from uavvlc.env.state import STATE_KEYS, random_state, state_problems
 
 
 class UavVlcEnv(EnvBase):
@@ -109,21 +101,7 @@ class UavVlcEnv(EnvBase):
     # reset ------------------------------------------------------------------------------------
     def random_state(self) -> dict[str, torch.Tensor]:
         """A fresh start for every scenario: users and UAVs uniform over the disk, at rest."""
-        cfg, (B,), dt, dev = self.cfg, self.batch_size, self.dtype, self.device
-        F, M = cfg.num_uavs, cfg.num_users
-        uav_xy = uniform_in_disk(cfg, (B, F), self.rng, dt, dev)
-        altitude = torch.rand((B, F, 1), generator=self.rng, dtype=dt, device=dev)
-        altitude = cfg.altitude_min + (cfg.altitude_max - cfg.altitude_min) * altitude
-        user_xy = uniform_in_disk(cfg, (B, M), self.rng, dt, dev)
-        zeros_uav = torch.zeros((B, F, 3), dtype=dt, device=dev)
-        return {
-            "uav_position": torch.cat([uav_xy, altitude], dim=-1),
-            "uav_velocity": zeros_uav,
-            "uav_acceleration": zeros_uav.clone(),
-            "user_position": torch.cat([user_xy, torch.zeros((B, M, 1), dtype=dt, device=dev)], dim=-1),
-            "user_velocity": torch.zeros((B, M, 3), dtype=dt, device=dev),
-            "slot": torch.zeros((B, 1), dtype=torch.int64, device=dev),
-        }
+        return random_state(self.cfg, self.batch_size[0], self.rng, self.dtype, self.device)
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         state = self.random_state()
@@ -170,6 +148,9 @@ class UavVlcEnv(EnvBase):
                     f"reset: ('state', '{key}') has shape {list(value.shape)}, expected {list(drawn[key].shape)}"
                 )
             given[key] = value.to(device=self.device, dtype=drawn[key].dtype).clone()
+        problems = state_problems(self.cfg, given)
+        if problems:
+            raise ValueError("reset(set_state=True): " + "; ".join(problems))
         return given
 
     # step -------------------------------------------------------------------------------------

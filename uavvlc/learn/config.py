@@ -113,6 +113,8 @@ def load_group_option(group: str, name: str, schema: type):
         raise ConfigError(f"{group}={name!r}: allowed one of {options}")
     node = OmegaConf.load(path)
     node.pop("defaults", None)
+    if path.read_text().startswith("# @package _global_"):  # the option sets other groups' keys too
+        node = node[group]
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 

@@ -10,13 +10,14 @@ signal; at the end, the whole-episode evaluation of the learned policy and of th
 from __future__ import annotations
 
 import json
-import signal
+import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
 from omegaconf import OmegaConf
+from tensordict import TensorDict
 from tensordict.nn import TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
@@ -27,6 +28,7 @@ from uavvlc.learn import checkpoint
 from uavvlc.learn.config import RunConfig
 from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.evaluation import evaluate
+from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION
 from uavvlc.learn.summary import run_summary
@@ -48,8 +50,15 @@ class Progress:
 class Experiment:
     """Env, networks, loss, exploration, collector, buffer and logging of one run."""
 
-    def __init__(self, run: RunConfig, output_dir: str | Path, stop_after_frames: int | None = None):
+    def __init__(
+        self,
+        run: RunConfig,
+        output_dir: str | Path,
+        stop_after_frames: int | None = None,
+        run_files: dict[str, str] | None = None,
+    ):
         self.run, self.out = run, Path(output_dir)
+        self.run_files = dict(run_files or {})  # the run's Hydra metadata (.hydra/*), kept in checkpoints
         self.stop_after_frames = stop_after_frames  # acts like a SIGTERM after that many frames (tests)
         hp = run.train
         if hp.threads:
@@ -64,9 +73,11 @@ class Experiment:
         self._setup_exploration()
         self._setup_buffer()
         self.table = CsvTable(self.out / "metrics.csv")
-        self.stop_signal: str | None = None
+        self.signals = StopSignals()
+        self.stopped_by: str | None = None  # a signal's name, or stop_after_frames
         self.update_time = 0.0
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
+        self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
 
     # -- setup ---------------------------------------------------------------------------------
     def _setup_task(self) -> None:
@@ -110,63 +121,93 @@ class Experiment:
         return {
             "loss": self.loss.state_dict(),
             "updater": self.updater.state_dict(),
-            "buffer": self.buffer.state_dict(),
+            "buffer": checkpoint.buffer_state(self.buffer),
             "noise": self.noise.state_dict(),
             "progress": asdict(self.progress),
             "rows": self.table.rows,
-            "carrier": collector_carrier(self.collector),
+            "carrier": collector_carrier(self.collector).to_dict(),
             "env_rng": self.env.rng.get_state(),
             "torch_rng": torch.get_rng_state(),
             "config": OmegaConf.to_container(OmegaConf.structured(self.run)),
+            "run_files": self.run_files,
         }
 
     def load_state_dict(self, state: dict) -> None:
         """Continue exactly where ``state`` was taken (call before :meth:`fit`)."""
-        self.loss.load_state_dict(state["loss"])
-        self.updater.load_state_dict(state["updater"])
-        self.buffer.load_state_dict(state["buffer"])
+        try:
+            self.loss.load_state_dict(state["loss"])
+            self.updater.load_state_dict(state["updater"])
+        except (RuntimeError, KeyError, ValueError) as err:
+            raise checkpoint.CheckpointError(f"the checkpoint's networks do not fit this run's: {err}") from None
+        checkpoint.load_buffer_state(self.buffer, state["buffer"])
         self.noise.load_state_dict(state["noise"])
+        self.run_files = dict(state.get("run_files") or {})
         self.progress = Progress(**state["progress"])
         self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
         self.resume_state = state
 
     def save(self, name: str) -> Path:
-        return checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
+        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written)."""
+        self._check_weights("before writing a checkpoint")
+        path = checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
+        self.last_verified = path
+        return path
+
+    def _check_weights(self, when: str) -> None:
+        named = [(f"loss.{k}", v) for k, v in self.loss.state_dict().items() if isinstance(v, torch.Tensor)]
+        bad = non_finite(named)
+        if not bad:
+            return
+        kept = self._keep_last_good()
+        raise NonFiniteWeights(f"non-finite weights {when} (after update {self.updater.updates}): {bad[:5]}; {kept}")
+
+    def _keep_last_good(self) -> str:
+        """``last_good.pt`` from the newest checkpoint whose weights were finite (if any)."""
+        target = self.out / "checkpoints" / "last_good.pt"
+        if self.last_verified is None or not self.last_verified.is_file():
+            return "no checkpoint with finite weights was written before"
+        if self.last_verified != target:
+            shutil.copyfile(self.last_verified, target)
+        return f"the last state with finite weights is in {target}"
 
     # -- the loop ------------------------------------------------------------------------------
     def fit(self) -> dict:
         """Train to ``train.total_decisions``; returns the summary (also written as summary.json)."""
         self._setup_collector()
-        resume = self.resume_state
-        if resume is not None:
-            self.table.rewrite()
-            restore_collector_carrier(self.collector, resume["carrier"])
-            self.env.rng.set_state(resume["env_rng"])
-            torch.set_rng_state(resume["torch_rng"])
+        self._resume_streams()
         remaining = self.total_frames - self.progress.frame
         dashboard = make_dashboard(self.run, self.out)
         bar = ProgressBar(self.run.progress, remaining)
-        previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         start = time.perf_counter()
         try:
-            for data in self.collector if remaining > 0 else []:
-                row = self._train_on(data, start)
-                self._log(row, dashboard, bar)
-                if self._checkpoint_or_stop():
-                    break
-            final = self.out / "checkpoints" / ("last.pt" if self.stop_signal else "final.pt")
-            if not self.stop_signal:
-                self.save("final.pt")
+            with self.signals:
+                for data in self.collector if remaining > 0 else []:
+                    row = self._train_on(data, start)
+                    self._log(row, dashboard, bar)
+                    if self._checkpoint_or_stop():
+                        break
+                final = self.out / "checkpoints" / ("last.pt" if self.stopped_by else "final.pt")
+                if not self.stopped_by:
+                    self.save("final.pt")
         finally:
             self.collector.shutdown()
             close_dashboard(dashboard, self.run.logger.backend)
             bar.close()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
         timing = {"elapsed_s": time.perf_counter() - start, "update_time_s": self.update_time}
-        summary = run_summary(self.table.rows, self._final_evaluations(), final, timing, self.stop_signal)
+        summary = run_summary(self.table.rows, self._final_evaluations(), final, timing, self.stopped_by)
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary
+
+    def _resume_streams(self) -> None:
+        """After a resume: the metric rows, the collector's carried step and the random streams."""
+        resume = self.resume_state
+        if resume is None:
+            return
+        self.table.rewrite()
+        carrier = TensorDict(resume["carrier"], batch_size=self.env.batch_size)
+        restore_collector_carrier(self.collector, carrier)
+        self.env.rng.set_state(resume["env_rng"])
+        torch.set_rng_state(resume["torch_rng"])
 
     def _train_on(self, data, start: float) -> dict:
         """Store one frame, run the updates it is owed, and return its metrics row."""
@@ -192,14 +233,21 @@ class Experiment:
     def _update(self, due: int) -> dict[str, float]:
         tic = time.perf_counter()
         try:
-            terms = self.updater.run(self.buffer, due)
+            terms, done = self.updater.run(self.buffer, due, should_stop=lambda: self.signals.stop_requested)
         except NonFiniteLoss as err:
             self.progress.updates = self.updater.updates  # the parameters are those before the bad update
-            path = self.save("last_good.pt")
-            raise NonFiniteLoss(f"{err}: stopped; last good state in {path}") from None
+            raise NonFiniteLoss(f"{err}: stopped; {self._last_good_after_bad_loss()}") from None
+        self.progress.owed_updates += due - done  # stopped by a signal: the rest is still owed
         self.progress.updates = self.updater.updates
+        self._check_weights("after this frame's updates")
         self.update_time += time.perf_counter() - tic
         return summarize(terms) if terms is not None else {}
+
+    def _last_good_after_bad_loss(self) -> str:
+        """The loss was checked before its step: the weights are finite unless an earlier step broke them."""
+        if not non_finite((k, v) for k, v in self.loss.state_dict().items() if isinstance(v, torch.Tensor)):
+            return f"last good state in {self.save('last_good.pt')}"
+        return self._keep_last_good()
 
     def _log(self, row: dict, dashboard, bar: ProgressBar) -> None:
         frames_per_episode = self.run.scenario.frames_per_episode
@@ -222,16 +270,18 @@ class Experiment:
     def _checkpoint_or_stop(self) -> bool:
         if self.progress.frame % self.run.train.checkpoint_every_frames == 0:
             self.save("last.pt")
-        if self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
-            self.stop_signal = "stop_after_frames"
-        if not self.stop_signal:
+        if self.signals.stop_requested:
+            self.stopped_by = self.signals.received
+        elif self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
+            self.stopped_by = "stop_after_frames"
+        if not self.stopped_by:
             return False
         path = self.save("last.pt")
-        print(f"\n{self.stop_signal} received: checkpoint written to {path}; resume with resume={path}")
+        print(
+            f"\n{self.stopped_by} received: checkpoint written to {path}; continue it with "
+            f"`python -m uavvlc.train resume={path}` (the run's config comes from the checkpoint)"
+        )
         return True
-
-    def _on_signal(self, signum, _frame) -> None:
-        self.stop_signal = signal.Signals(signum).name
 
     def _sigma(self, frame: int) -> float:
         hp = self.run.train
@@ -240,7 +290,7 @@ class Experiment:
 
     def _final_evaluations(self) -> dict:
         """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references."""
-        if self.stop_signal:
+        if self.stopped_by:
             return {}
         env, seed = self.final_env, self.run.train.eval_seed
         return {

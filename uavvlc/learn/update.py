@@ -45,9 +45,10 @@ class Updater:
         self.target_update = SoftTargetUpdate(loss, tau=hp.tau)
         self.updates = 0
 
-    def run(self, buffer, num_updates: int) -> TensorDict | None:
-        """``num_updates`` updates on batches of ``train.batch_size`` from ``buffer`` (a replay
-        buffer built without a batch size); the last update's outputs (None if 0).
+    def run(self, buffer, num_updates: int, should_stop=None) -> tuple[TensorDict | None, int]:
+        """Up to ``num_updates`` updates on batches of ``train.batch_size`` from ``buffer`` (a replay
+        buffer built without a batch size); the last update's outputs (None if none) and the number
+        done (fewer when ``should_stop()`` turns true: it is asked before each update).
 
         The batches are drawn in one ``buffer.sample`` of ``num_updates * batch_size`` and split:
         the buffer does not change between the updates, and its sampler draws indices
@@ -55,12 +56,18 @@ class Updater:
         sampling call's cost (about 0.2 ms, 5-10% of an update at the quick sizes).
         """
         if num_updates < 1:
-            return None
+            return None, 0
         critic_terms = actor_terms = None
+        done = 0
         for batch in buffer.sample(num_updates * self.batch_size).split(self.batch_size):
+            if should_stop is not None and should_stop():
+                break
             critic_terms, stepped = self.update(batch)
             actor_terms = stepped if stepped is not None else actor_terms
-        return critic_terms if actor_terms is None else critic_terms.update(actor_terms)
+            done += 1
+        if critic_terms is None:
+            return None, done
+        return (critic_terms if actor_terms is None else critic_terms.update(actor_terms)), done
 
     def step(self, batch: TensorDictBase) -> TensorDict:
         """Update on ``batch``; returns the loss module's outputs (tensors, not synced: see
