@@ -7,6 +7,7 @@ summary line. Everything it runs lives in :mod:`uavvlc.learn`.
 
 from __future__ import annotations
 
+import os
 import signal
 from pathlib import Path
 
@@ -23,6 +24,9 @@ from uavvlc.learn.run_config import resume_config, to_run_config
 from uavvlc.learn.summary import summary_line
 
 register_configs()
+# submitit's warnings about a cluster without accounting (every job poll) are noise: see
+# conf/hydra/launcher/slurm.yaml; a user's own SUBMITIT_LOG_LEVEL wins
+os.environ.setdefault("SUBMITIT_LOG_LEVEL", "ERROR")
 
 
 def train(
@@ -97,7 +101,10 @@ def main(cfg: DictConfig) -> float | None:
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
         return None
     print(summary_line(summary))
-    if summary["stopped_by"] in signal.Signals.__members__:  # 128 + N after signal N: nothing more runs
+    stopped_by_signal = summary["stopped_by"] in signal.Signals.__members__
+    # 128 + N after signal N, so that a shell, or Hydra's basic launcher, runs nothing more; a job
+    # under submitit (its own process) returns instead: submitit needs the job's result to finish
+    if stopped_by_signal and "SUBMITIT_FOLDER" not in os.environ:
         raise SystemExit(128 + signal.Signals[summary["stopped_by"]].value)
     return summary["final_eval"]["steady_reward"] if summary["final_eval"] else None
 

@@ -279,7 +279,8 @@ class Experiment:
         path = self.save("last.pt")
         print(
             f"\n{self.stopped_by} received: checkpoint written to {path}; continue it with "
-            f"`python -m uavvlc.train resume={path}` (the run's config comes from the checkpoint)"
+            f"python -m uavvlc.train \"resume='{path}'\" (the run's config comes from the checkpoint; "
+            "add \"hydra.run.dir='<this run folder>'\" to continue in the same folder)"
         )
         return True
 

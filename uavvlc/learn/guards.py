@@ -1,6 +1,7 @@
 """What keeps a run from giving wrong results silently: signals honoured, non-finite weights caught.
 
-- :class:`StopSignals`: the first SIGINT or SIGTERM asks the run to stop at the next safe point
+- :class:`StopSignals`: the first SIGINT, SIGTERM or SIGUSR2 (SLURM's warning before a time limit)
+  asks the run to stop at the next safe point
   (within one update: the updater checks between updates; a checkpoint is then written); a
   second one exits at once (status ``128 + signal``).
 - :func:`non_finite`: the names of the tensors holding NaN or infinity; the trainer checks its
@@ -15,7 +16,9 @@ from collections.abc import Iterable
 
 import torch
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# SIGUSR2: what submitit (hydra/launcher=slurm) receives from SLURM hydra.launcher.signal_delay_s
+# before a job's time limit; stopping there leaves a checkpoint that resume= continues
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR2)
 
 
 class NonFiniteWeights(RuntimeError):

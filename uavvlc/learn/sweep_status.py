@@ -1,13 +1,15 @@
 """A Hydra callback that makes a sweep's exit status say whether every job succeeded.
 
 Hydra's launchers run the jobs of a multirun; a job that fails writes ``error.txt`` into its
-folder and returns (the others go on, ``uavvlc.train.main``). At the end of the multirun this
-callback looks for those files in the sweep folder and, if there are any, names them and ends
-the process with status 1. It is registered in ``conf/config.yaml`` (``hydra.callbacks``).
+folder and returns (the others go on, ``uavvlc.train.main``); a job stopped by a signal (SLURM's
+time limit) writes a summary with ``stopped_by``. At the end of the multirun this callback looks
+for both in the sweep folder and, if there are any, names them and ends the process with
+status 1. It is registered in ``conf/config.yaml`` (``hydra.callbacks``).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
@@ -16,8 +18,20 @@ from omegaconf import DictConfig
 
 class FailedJobsExitStatus(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
-        failed = sorted(Path(config.hydra.sweep.dir).glob("*/error.txt"))
+        sweep = Path(config.hydra.sweep.dir)
+        failed = sorted(path.parent.name for path in sweep.glob("*/error.txt"))
+        stopped = sorted(path.parent.name for path in sweep.glob("*/summary.json") if _stopped(path))
         if failed:
-            names = ", ".join(path.parent.name for path in failed)
-            print(f"{len(failed)} job(s) of the sweep failed (error.txt in each): {names}")
+            print(f"{len(failed)} job(s) of the sweep failed (error.txt in each): {', '.join(failed)}")
+        if stopped:
+            print(f"{len(stopped)} job(s) stopped early with a checkpoint to resume: {', '.join(stopped)}")
+        if failed or stopped:
             raise SystemExit(1)
+
+
+def _stopped(summary: Path) -> bool:
+    try:
+        data = json.loads(summary.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and bool(data.get("stopped_by"))
