@@ -55,7 +55,9 @@ class AlgoConfig:
 
 @dataclass
 class TrainConfig:
-    """Hyperparameters and budget; ``train=paper`` is SPEC 8's."""
+    """Hyperparameters and budget. The defaults are ``train=quick`` (the README's main job);
+    ``train=standard`` (conf/train/standard.yaml) is the budget experiments are judged at here,
+    ``train=paper`` SPEC 8's."""
 
     total_decisions: int = 20_000  # env steps summed over the B scenarios
     num_envs: int = 8  # B scenarios collected side by side; one collector batch is one frame of each
@@ -66,11 +68,11 @@ class TrainConfig:
     actor_hidden: list[int] = field(default_factory=lambda: [64, 64])
     local_critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
     global_critic_hidden: list[int] = field(default_factory=lambda: [128, 64])
-    lr_actor: float = 1e-3
-    lr_critic: float = 1e-3
+    lr_actor: float = 9e-5  # this and the next three: the best trial of docs/results/tuning/
+    lr_critic: float = 3.4e-4
     gamma: float = 0.99
-    tau: float = 0.005
-    exploration_sigma_init: float = 0.5
+    tau: float = 0.0055
+    exploration_sigma_init: float = 0.32
     exploration_sigma_end: float = 0.05
     exploration_anneal_fraction: float = 0.6  # of total_decisions
     eval_every_frames: int = 25  # frames (of N slots) of training between periodic evaluations
