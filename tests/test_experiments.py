@@ -20,11 +20,16 @@ def jobs_of(experiment, *overrides):
         cfg = compose(
             config_name="config", overrides=[f"+experiment={experiment}", *overrides], return_hydra_config=True
         )
-    params = cfg.hydra.sweeper.params
-    parsed = OverridesParser.create().parse_overrides([f"{key}={value}" for key, value in params.items()])
-    # the basic sweeper's jobs: the cartesian product of every swept key's values
-    keys = [override.get_key_element() for override in parsed]
-    values = [list(override.sweep_string_iterator()) for override in parsed]
+    params = [f"{key}={value}" for key, value in cfg.hydra.sweeper.params.items()]
+    # the basic sweeper's jobs: sweeper.params, then the command line (which wins for a key), and
+    # the cartesian product of every key's values
+    swept = {}
+    for override in OverridesParser.create().parse_overrides([*params, *overrides]):
+        if override.is_sweep_override():
+            swept[override.get_key_element()] = list(override.sweep_string_iterator())
+        else:
+            swept[override.get_key_element()] = [override.get_value_element_as_str()]
+    keys, values = list(swept), list(swept.values())
     return cfg, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
 
 
@@ -127,3 +132,21 @@ def test_a_failing_job_does_not_stop_the_others(tmp_path):
     failed = [f for f in folders if (f / "error.txt").exists()]
     assert len(ok) == 1 and len(failed) == 1
     assert "scenario.alpha=7.0" in (failed[0] / "error.txt").read_text()
+
+
+@pytest.mark.parametrize(
+    "experiment,seeds",
+    [("algorithms", 5), ("comp", 5), ("motion", 5), ("alpha_sweep", 3), ("min_rate_sweep", 3), ("grid", 3)],
+)
+def test_standard_budget(experiment, seeds):
+    # issue 11: train=standard; 5 seeds for E3, E4, E6, 3 for the many-variant E1, E2, E5
+    cfg, jobs = jobs_of(experiment, "budget=standard")
+    assert sorted({int(j["seed"]) for j in jobs}) == list(range(seeds))
+    assert cfg.train.total_decisions == 120_000 and cfg.train.threads == 1 and cfg.progress is False
+
+
+def test_sweep_part_by_command_line():
+    # a sweep split into parts: a swept key fixed on the command line runs only that part
+    _, jobs = jobs_of("grid", "budget=standard", "scenario.num_uavs=3")
+    assert {j["scenario.num_uavs"] for j in jobs} == {"3"} and len(jobs) == 8 * 3
+    assert {j["budget"] for j in jobs} == {"standard"}

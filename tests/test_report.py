@@ -257,6 +257,23 @@ def test_motion_claim_verdicts(tmp_path, ca, cv, word):
     assert f"e = {100 * expected:+.1f}%" in claim.lines[0]
 
 
+def test_sweep_parts_under_one_parent_read_as_one_sweep(tmp_path):
+    # a sweep run in parts (README: one swept key fixed per part, each its own multirun folder)
+    ca, cv = [-0.90, -0.91, -0.89], [-1.00, -1.01, -0.99]
+    whole = read_sweep(motion_sweep(tmp_path / "whole", ca, cv))
+    motion_sweep(tmp_path / "parts" / "tmp", ca, cv)
+    for job in sorted((tmp_path / "parts" / "tmp").iterdir()):
+        part = tmp_path / "parts" / ("part1" if "constant_acceleration" in job.name else "part2")
+        part.mkdir(exist_ok=True)
+        job.rename(part / job.name)
+    (tmp_path / "parts" / "tmp").rmdir()
+    parts = read_sweep(tmp_path / "parts")
+    assert len(parts.jobs) == len(whole.jobs) == 9
+    (claim,) = claims_for(report.EXPERIMENTS["motion"], parts.variants["motion"])
+    (expected,) = claims_for(report.EXPERIMENTS["motion"], whole.variants["motion"])
+    assert claim.verdict == expected.verdict == "reproduced" and claim.lines == expected.lines
+
+
 def test_algorithms_claim_needs_every_baseline(tmp_path):
     rewards = {"modified": -0.5, "maddpg": -0.8, "dec_maddpg": -0.9}  # ddpg never ran
     for i, (algo, value) in enumerate(rewards.items()):

@@ -204,3 +204,18 @@ def test_episode_means_and_resolved_config_in_run_folder(tmp_path):
 
     saved = OmegaConf.load(tmp_path / "config.yaml")
     assert saved.algo.name == "modified" and saved.train.total_decisions == 320
+
+
+def test_e7_rollout_puts_the_heuristic_on_the_learned_policys_scenario(tmp_path):
+    from uavvlc.report.figures import figure_trajectories, rollout_trajectories
+
+    train(compose_run("algo=modified"), tmp_path)
+    traj = rollout_trajectories(tmp_path / "checkpoints" / "final.pt", frames=2)
+    steps = 2 * 10  # frames x K
+    assert traj["uav"].shape == traj["heuristic_uav"].shape == (steps + 1, 3, 3)
+    # the same scenario: same start, and the users (whom no policy moves) walk the same tracks
+    assert (traj["uav"][0] == traj["heuristic_uav"][0]).all()
+    assert (traj["user"] == traj["heuristic_user"]).all()
+    assert not (traj["uav"][1:] == traj["heuristic_uav"][1:]).all()  # but two different policies fly
+    paths = figure_trajectories(traj, tmp_path, "e7", "title")
+    assert {p.suffix for p in paths} == {".png", ".pdf"} and all(p.stat().st_size > 1000 for p in paths)

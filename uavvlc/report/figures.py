@@ -263,60 +263,87 @@ TRAJECTORY_DECISIONS = 2000  # the default rollout: one episode, at most this ma
 
 
 def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
-    """Positions of the UAVs and users under a trained policy, deterministic, one held-out scenario.
+    """Positions of the UAVs and users under a trained policy and under the heuristic, each
+    deterministic on the same held-out scenario (same env seed: same start and user motion).
 
     ``frames`` defaults to one episode (at most ``TRAJECTORY_DECISIONS`` decisions); it is capped
     at one episode, so that no reset breaks the tracks.
     """
-    import torch
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-    from uavvlc.env import UavVlcEnv
     from uavvlc.learn.checkpoint import load_policy
+    from uavvlc.learn.evaluation import make_policy
 
     actor, run = load_policy(checkpoint)
     if frames is None:
         frames = max(1, TRAJECTORY_DECISIONS // run.scenario.decisions_per_frame)
     frames = max(1, min(frames, run.scenario.frames_per_episode))  # one episode: no reset jump
-    env = UavVlcEnv(run.scenario, batch_size=1, seed=run.train.eval_seed)
     steps = frames * run.scenario.decisions_per_frame
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        data = env.rollout(steps, actor, break_when_any_done=False)
-
-    def track(name: str) -> np.ndarray:
-        positions = data.get(("state", name))[0]
-        last = data.get(("next", "state", name))[0, -1:]
-        return torch.cat([positions, last]).double().cpu().numpy()  # [T + 1, n, 3]
-
+    seed = run.train.eval_seed
+    learned = _rollout(run.scenario, seed, steps, lambda env: actor)
+    heuristic = _rollout(run.scenario, seed, steps, lambda env: make_policy("heuristic", env, seed=seed))
     return {
-        "uav": track("uav_position"),
-        "user": track("user_position"),
+        "uav": learned["uav"],
+        "user": learned["user"],
+        "heuristic_uav": heuristic["uav"],
+        "heuristic_user": heuristic["user"],
         "frames": frames,
-        "seed": run.train.eval_seed,
+        "seed": seed,
         "algo": run.algo.name,
     }
 
 
+def _rollout(scenario, seed: int, steps: int, policy_for) -> dict[str, np.ndarray]:
+    """``[steps + 1, n, 3]`` tracks of a deterministic rollout on one scenario from ``seed``."""
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from uavvlc.env import UavVlcEnv
+
+    env = UavVlcEnv(scenario, batch_size=1, seed=seed)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        data = env.rollout(steps, policy_for(env), break_when_any_done=False)
+
+    def track(name: str) -> np.ndarray:
+        positions = data.get(("state", name))[0]
+        last = data.get(("next", "state", name))[0, -1:]
+        return torch.cat([positions, last]).double().cpu().numpy()
+
+    return {"uav": track("uav_position"), "user": track("user_position")}
+
+
 def figure_trajectories(traj: dict, out: Path, stem: str, title: str):
+    """The learned policy's tracks (left) beside the heuristic's on the same scenario (right)."""
     plt = _pyplot()
-    fig = plt.figure(figsize=(6.5, 5.5))
-    ax = fig.add_subplot(projection="3d")
-    cmap = plt.get_cmap("tab10")
-    for f in range(traj["uav"].shape[1]):
-        xyz = traj["uav"][:, f]
+    fig = plt.figure(figsize=(12, 5.5))
+    panels = ((traj["uav"], traj["user"], f"{traj['algo']} (learned)"),)
+    if "heuristic_uav" in traj:
+        panels += ((traj["heuristic_uav"], traj["heuristic_user"], "heuristic"),)
+    everything = np.concatenate([np.concatenate([u, m], axis=1) for u, m, _ in panels], axis=1).reshape(-1, 3)
+    low, high = everything.min(axis=0), everything.max(axis=0)
+    for i, (uav, user, name) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), i + 1, projection="3d")
+        _draw_tracks(ax, uav, user, plt.get_cmap("tab10"))
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
+        ax.set_zlim(low[2], high[2])
+        ax.set_title(name, fontsize=9)
+    fig.suptitle(title, fontsize=9)
+    return _save(fig, out, stem)
+
+
+def _draw_tracks(ax, uav: np.ndarray, user: np.ndarray, cmap) -> None:
+    for f in range(uav.shape[1]):
+        xyz = uav[:, f]
         ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=cmap(f % 10), lw=1.6, label=f"UAV {f}")
         ax.scatter(*xyz[0], color=cmap(f % 10), marker="o", s=20)
         ax.scatter(*xyz[-1], color=cmap(f % 10), marker="^", s=30)
-    for m in range(traj["user"].shape[1]):
-        xyz = traj["user"][:, m]
+    for m in range(user.shape[1]):
+        xyz = user[:, m]
         ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color="0.5", lw=0.8, label="users" if m == 0 else None)
         ax.scatter(*xyz[-1], color="0.4", marker="x", s=12)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.legend(fontsize=7, loc="upper left")
-    ax.set_title(title, fontsize=9)
-    return _save(fig, out, stem)
 
 
 def experiment_figures(exp: Experiment | None, name: str, variants: list[Variant], root: Path) -> list[Path]:

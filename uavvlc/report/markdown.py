@@ -393,7 +393,7 @@ def _status_counts(jobs: list[Job]) -> str:
 
 
 def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, chosen) -> list[str]:
-    md = ["## E7: UAV trajectories and user tracks of a trained policy", ""]
+    md = ["## E7: UAV trajectories and user tracks of a trained policy, beside the heuristic's", ""]
     if not enabled:
         return md + ["Not drawn (--no-trajectory).", ""]
     if chosen is not None:
@@ -419,7 +419,8 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
         f"Run `{where}` ({label}): its `checkpoints/final.pt` (`uavvlc.learn.checkpoint.load_policy`), rolled out "
         f"deterministically for {traj['frames']} frames on one held-out scenario "
         f"(env seed = `train.eval_seed` = {traj['seed']}); "
-        "circles: start, triangles: end of the UAVs; grey: user tracks (x: end)."
+        "circles: start, triangles: end of the UAVs; grey: user tracks (x: end). Right: the heuristic "
+        "(`uavvlc.policies`) on the same scenario (same start, same user motion), on the same axes."
     )
     md.append("")
     return md + _figure_links(paths, root)
