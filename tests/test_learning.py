@@ -162,3 +162,54 @@ def test_soft_target_update_is_a_lerp_by_tau():
     assert len(after) == len(online) > 0
     for b, a, o in zip(before, after, online, strict=True):
         torch.testing.assert_close(a, 0.75 * b + 0.25 * o)
+
+
+def twin_local_loss(algo="modified"):
+    batch, loss = batch_and_loss(algo)
+    algo_cfg = load_group_option("algo", algo, AlgoConfig)
+    algo_cfg.twin_local_critic = True
+    torch.manual_seed(1)
+    env = make_env(4, num_uavs=3, num_users=4)
+    return batch, build_loss(env, algo_cfg, SMALL)
+
+
+@pytest.mark.parametrize("algo", ["modified", "maddpg", "ddpg"])
+def test_twin_local_target_is_r_plus_gamma_min_of_smoothed_twin_targets(algo):
+    batch, loss = twin_local_loss(algo)
+    perturb_targets(loss)
+    target_nets = loss.target_networks()
+    next_obs = batch["next", *OBS]
+    next_action = target_nets["actor"](next_obs).tanh()  # [n, F, A]
+    torch.manual_seed(7)
+    targets = loss.critic_targets(batch)
+    torch.manual_seed(7)  # the same smoothing noise: clip(N(0, 0.2), -0.5, 0.5), drawn member-first
+    noise = (torch.randn_like(next_action.transpose(0, 1)) * 0.2).clamp(-0.5, 0.5).transpose(0, 1)
+    smoothed = (next_action + noise).clamp(-1.0, 1.0)
+    q1 = target_nets["local_critic"](next_obs, smoothed)
+    q2 = target_nets["local_critic_twin"](next_obs, smoothed)
+    assert not torch.allclose(q1, q2)  # independently initialized twins
+    reward = batch["next", "agents", "reward"]
+    if algo == "ddpg":
+        reward = reward.sum(-2, keepdim=True).expand_as(reward)
+    torch.testing.assert_close(targets["local"], reward + 0.99 * torch.minimum(q1, q2))
+
+
+def test_both_local_twins_regress_and_only_the_first_drives_the_actor():
+    batch, loss = twin_local_loss("modified")
+    perturb_targets(loss)
+    torch.manual_seed(3)
+    out = loss.critic_loss(batch)
+    torch.manual_seed(3)
+    y = loss.critic_targets(batch)["local"].transpose(0, 1)
+    obs, action = batch[OBS], batch[ACTION].transpose(0, 1)
+    expected = (loss.local_value(obs, action) - y).pow(2).mean() + (loss.local_value(obs, action, twin=True) - y).pow(
+        2
+    ).mean()
+    torch.testing.assert_close(out["loss_local_critic"], expected)
+    twin_weight = loss.online_networks()["local_critic_twin"].net.weight0
+    assert any(p is twin_weight for p in loss.critic_parameters())  # the critics' optimizer steps it
+    saved = twin_weight.data.clone()
+    twin_weight.data.zero_()  # the actor's objective does not read the twin: zeroing it changes nothing
+    before = loss.actor_objective(batch)["local"]
+    twin_weight.data.copy_(saved)
+    torch.testing.assert_close(loss.actor_objective(batch)["local"], before)

@@ -53,8 +53,9 @@ def rows(folder):
         ["algo=ddpg"],
         ["algo=modified", "scenario.comp=false"],
         ["algo=modified", "scenario.motion=constant_velocity"],
+        ["algo=modified", "algo.twin_local_critic=true"],
     ],
-    ids=["modified", "maddpg", "dec_maddpg", "ddpg", "no_comp", "constant_velocity"],
+    ids=["modified", "maddpg", "dec_maddpg", "ddpg", "no_comp", "constant_velocity", "twin_local_critic"],
 )
 def test_every_algorithm_and_baseline_runs_end_to_end(tmp_path, overrides):
     summary = train(compose_run(*overrides), tmp_path)

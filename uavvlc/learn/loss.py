@@ -7,7 +7,11 @@ exist and what each learns (``AlgoConfig``):
   ``Q_f(o, a)`` learning ``r_f``, or ddpg's joint ``Q(o, a)`` learning the team sum; DDPG targets
   ``r + gamma Q'(o', pi'(o'))``;
 - optionally the twin global critics ``Q_G1, Q_G2(o, a)`` learning ``r_G`` with TD3 targets: the
-  min of the twin targets, the target policy smoothed by clipped Gaussian noise.
+  min of the twin targets, the target policy smoothed by clipped Gaussian noise;
+- optionally (``twin_local_critic``, an extension beyond SPEC 8, off in every algorithm of the
+  paper) a twin ``Q_f2`` of each per-agent critic, with the same TD3 targets for both
+  (``r + gamma min_k Q_fk'(o', pi'(o') + clipped noise)``), against the per-agent critics'
+  overestimation (docs/results/tuning/).
 
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
 coming from the batch (MADDPG): ``-(Q_G1(o, a_-f, pi_f(o_f)) + Q_f(o_f, pi_f(o_f)))`` for
@@ -66,6 +70,7 @@ class MultiAgentDDPGLoss(LossModule):
         global_critic: TensorDictModule | None,
         algo: AlgoConfig,
         gamma: float,
+        local_critic_twin: TensorDictModule | None = None,
     ):
         super().__init__()
         self.algo = algo
@@ -74,11 +79,15 @@ class MultiAgentDDPGLoss(LossModule):
         self.local_critic = local_critic
         self.global_critic = global_critic
         self.has_global = global_critic is not None
+        self.local_critic_twin = local_critic_twin
+        self.has_local_twin = local_critic_twin is not None
         # the bare networks the hot path calls (in a plain dict: registered once, above, and
         # reached without nn.Module's attribute lookup) and their target copies
         online = {"actor": actor[0].module, "local_critic": local_critic.module}
         if self.has_global:
             online["global_critic"] = global_critic.module
+        if self.has_local_twin:
+            online["local_critic_twin"] = local_critic_twin.module
         self.nets = online
         self._target = torch.nn.ModuleDict(
             {name: copy.deepcopy(net).requires_grad_(False) for name, net in online.items()}
@@ -134,9 +143,12 @@ class MultiAgentDDPGLoss(LossModule):
         """Actions ``[F, n, A]`` of the (target) actors for observations ``[n, F, O]``."""
         return (self.target_nets if target else self.nets)["actor"].forward_member_first(obs).tanh()
 
-    def local_value(self, obs, action_mf, target: bool = False, detach: bool = False) -> torch.Tensor:
-        """``Q_f`` ``[F, n, 1]`` at observations ``[n, F, O]`` and member-first actions ``[F, n, A]``."""
-        net = (self.target_nets if target else self.nets)["local_critic"]
+    def local_value(
+        self, obs, action_mf, target: bool = False, detach: bool = False, twin: bool = False
+    ) -> torch.Tensor:
+        """``Q_f`` ``[F, n, 1]`` (``twin``: ``Q_f2``) at observations ``[n, F, O]`` and member-first
+        actions ``[F, n, A]``."""
+        net = (self.target_nets if target else self.nets)["local_critic_twin" if twin else "local_critic"]
         if self.algo.critic == "decentralized":
             return net.net(per_agent_input(obs, action_mf), detach=detach)
         value = net.net(joint_input(obs, action_mf.transpose(0, 1)), detach=detach)  # [members, n, 1]
@@ -153,20 +165,30 @@ class MultiAgentDDPGLoss(LossModule):
         keys = self.tensor_keys
         next_obs = batch.get(("next", keys.observation))
         next_action = self.policy(next_obs, target=True)  # [F, n, A]
-        local_next = self.local_value(next_obs, next_action, target=True).transpose(0, 1)  # [n, F, 1]
+        if self.has_local_twin:  # TD3's target for the per-agent twins
+            smoothed = self.smoothed(next_action)
+            local_next = torch.minimum(
+                self.local_value(next_obs, smoothed, target=True),
+                self.local_value(next_obs, smoothed, target=True, twin=True),
+            ).transpose(0, 1)  # [n, F, 1]
+        else:
+            local_next = self.local_value(next_obs, next_action, target=True).transpose(0, 1)  # [n, F, 1]
         targets = {
             "local": self._value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
         }
         if self.has_global:
             next_action = next_action.transpose(0, 1)  # [n, F, A]
             # the noise is drawn batch-first, as the actions are stored
-            noise = (torch.randn_like(next_action) * self.algo.target_noise).clamp(
-                -self.algo.target_noise_clip, self.algo.target_noise_clip
-            )
-            smoothed = (next_action + noise).clamp(-1.0, 1.0)
-            global_next = self.global_value(next_obs, smoothed, target=True).amin(0)  # [n, 1]
+            global_next = self.global_value(next_obs, self.smoothed(next_action), target=True).amin(0)  # [n, 1]
             targets["global"] = self.global_value_estimator.value_estimate(batch, next_value=global_next)
         return targets
+
+    def smoothed(self, action: torch.Tensor) -> torch.Tensor:
+        """TD3's target-policy smoothing: ``clip(a + clip(N(0, target_noise), +-clip), -1, 1)``."""
+        noise = (torch.randn_like(action) * self.algo.target_noise).clamp(
+            -self.algo.target_noise_clip, self.algo.target_noise_clip
+        )
+        return (action + noise).clamp(-1.0, 1.0)
 
     def _local_reward_source(self, batch: TensorDictBase) -> TensorDictBase:
         """Where the per-agent estimator reads its reward: the batch, or for ddpg (one agent on
@@ -190,11 +212,14 @@ class MultiAgentDDPGLoss(LossModule):
         keys = self.tensor_keys
         obs, action = batch.get(keys.observation), batch.get(keys.action)
         targets = self.critic_targets(batch)
+        local_target = targets["local"].transpose(0, 1)
         local_pred = self.local_value(obs, action.transpose(0, 1))  # [F, n, 1]
-        out = {
-            "loss_local_critic": (local_pred - targets["local"].transpose(0, 1)).pow(2).mean(),
-            "local_q": local_pred.detach(),
-        }
+        local_loss = (local_pred - local_target).pow(2).mean()
+        if self.has_local_twin:  # both twins regress on the one target (summed, as the global twins)
+            local_loss = (
+                local_loss + (self.local_value(obs, action.transpose(0, 1), twin=True) - local_target).pow(2).mean()
+            )
+        out = {"loss_local_critic": local_loss, "local_q": local_pred.detach()}
         if self.has_global:
             global_pred = self.global_value(obs, action)  # [2, n, 1]
             out["loss_global_critic"] = (global_pred - targets["global"]).pow(2).mean((1, 2)).sum()

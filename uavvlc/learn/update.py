@@ -21,7 +21,8 @@ def build_loss(env, algo: AlgoConfig, hp: TrainConfig) -> MultiAgentDDPGLoss:
     actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
     local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
     global_critic = make_global_critic(env, hp.global_critic_hidden) if algo.twin_global_critic else None
-    return MultiAgentDDPGLoss(actor, local_critic, global_critic, algo, gamma=hp.gamma)
+    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic) if algo.twin_local_critic else None
+    return MultiAgentDDPGLoss(actor, local_critic, global_critic, algo, gamma=hp.gamma, local_critic_twin=twin)
 
 
 def make_optimizers(loss: MultiAgentDDPGLoss, hp: TrainConfig) -> tuple[torch.optim.Adam, torch.optim.Adam]:
