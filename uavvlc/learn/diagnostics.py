@@ -4,7 +4,10 @@
 policy for one whole episode on held-out scenarios and compares, at every decision of the first
 half of the episode (the second half's returns are cut short by the episode's end), the local
 critic's ``Q_f(o, a)`` (and ``Q_G1`` for ``modified``) with the measured discounted return
-``G_t = sum_k gamma^k r_(t+k)`` of the same reward. A positive bias is overestimation.
+``G_t = sum_k gamma^k r_(t+k)`` of the same reward. A positive bias is overestimation. Beside
+it, how saturated the policy's actions are over the episode's last 10% (the steady state): the
+share of each action part's entries (acceleration, association, power) with ``|u| > 0.99``,
+where the tanh squash passes almost no gradient back to the actor.
 """
 
 from __future__ import annotations
@@ -16,7 +19,11 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uavvlc.env import UavVlcEnv
+from uavvlc.env.actions import layout_of
 from uavvlc.learn.checkpoint import load_policy_and_loss
+from uavvlc.learn.evaluation import steady_frames
+
+SATURATED = 0.99  # |u| above this: tanh'(x) < 0.02, the actor's gradient through it is nearly gone
 
 
 def discounted_returns(rewards: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -35,12 +42,13 @@ def critic_bias(loss, env: UavVlcEnv, seed: int) -> dict[str, float]:
     env.set_seed(seed)
     keys = loss.tensor_keys
     steps = env.cfg.decisions_per_episode
-    local_q, global_q, rewards, global_rewards = [], [], [], []
+    local_q, global_q, rewards, global_rewards, actions = [], [], [], [], []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.reset()
         for _ in range(steps):
             td = loss.actor_network(td)
             obs, action = td.get(keys.observation), td.get(keys.action)
+            actions.append(action)
             local_q.append(loss.local_value(obs, action.transpose(0, 1)).transpose(0, 1).squeeze(-1))  # [B, F]
             if loss.has_global:
                 global_q.append(loss.global_value(obs, action)[0].squeeze(-1))  # [B]
@@ -54,7 +62,19 @@ def critic_bias(loss, env: UavVlcEnv, seed: int) -> dict[str, float]:
     if loss.has_global:
         measured = discounted_returns(torch.stack(global_rewards), loss.gamma)
         out |= _compare(torch.stack(global_q), measured, half, "global")
+    out |= action_saturation(torch.stack(actions), env)
     return out | {"gamma": float(loss.gamma), "decisions_compared": half}
+
+
+def action_saturation(actions: torch.Tensor, env: UavVlcEnv) -> dict[str, float]:
+    """Share of saturated entries per action part over the steady state (the last 10% of frames,
+    as the evaluation's) of one episode's ``actions`` ``[decisions, B, F, A]``."""
+    steady = actions[-steady_frames(env.cfg.frames_per_episode) * env.cfg.decisions_per_frame :]
+    layout = layout_of(env.cfg)
+    parts = {"acceleration": layout.motion, "association": layout.association, "power": layout.power}
+    return {
+        f"saturated_{name}": (part(steady).abs() > SATURATED).double().mean().item() for name, part in parts.items()
+    }
 
 
 def _compare(values: torch.Tensor, returns: torch.Tensor, half: int, name: str) -> dict[str, float]:
