@@ -50,7 +50,7 @@ class AlgoConfig:
     twin_global_critic: bool = MISSING  # Q_G1, Q_G2(o, a) on r_G with TD3 targets
     policy_delay: int = MISSING  # actors and targets change every d critic updates
     # an extension beyond SPEC 8 (false in every algorithm of the paper): a twin of each per-agent
-    # critic with TD3 targets, against its overestimation (docs/results/tuning/)
+    # critic with TD3 targets, a test of its overestimation (docs/results/tuning/)
     twin_local_critic: bool = False
     target_noise: float = 0.2  # target-policy smoothing of the twin critics' targets
     target_noise_clip: float = 0.5

@@ -10,7 +10,7 @@ exist and what each learns (``AlgoConfig``):
   min of the twin targets, the target policy smoothed by clipped Gaussian noise;
 - optionally (``twin_local_critic``, an extension beyond SPEC 8, off in every algorithm of the
   paper) a twin ``Q_f2`` of each per-agent critic, with the same TD3 targets for both
-  (``r + gamma min_k Q_fk'(o', pi'(o') + clipped noise)``), against the per-agent critics'
+  (``r + gamma min_k Q_fk'(o', pi'(o') + clipped noise)``), a test of the per-agent critics'
   overestimation (docs/results/tuning/).
 
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
