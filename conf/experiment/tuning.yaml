@@ -2,7 +2,9 @@
 # The hyperparameter search of docs/results/tuning/: Hydra's Optuna sweeper (TPE) maximizes the
 # steady-state whole-episode evaluation reward ([D14], what `python -m uavvlc.train` returns) of
 # `modified` on the default scenario, one seed per trial, two trials at a time on one thread each.
-# python -m uavvlc.train -m +experiment=tuning [hydra.sweeper.n_trials=N] [hydra.sweeper.storage=sqlite:///tuning.db]
+# python -m uavvlc.train -m +experiment=tuning [hydra.sweeper.n_trials=N]
+# The study lives in memory (hydra-optuna-sweeper pins optuna 2.10, whose sqlite storage did not
+# work in this environment): every trial's numbers are in its run folder.
 defaults:
   - override /hydra/sweeper: optuna
   - override /hydra/sweeper/sampler: tpe
