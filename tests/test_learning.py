@@ -213,3 +213,23 @@ def test_both_local_twins_regress_and_only_the_first_drives_the_actor():
     before = loss.actor_objective(batch)["local"]
     twin_weight.data.copy_(saved)
     torch.testing.assert_close(loss.actor_objective(batch)["local"], before)
+
+
+def test_saturation_penalty_adds_c_mean_square_of_the_pre_tanh_outputs():
+    batch, plain = batch_and_loss("modified")
+    _, penalized = batch_and_loss("modified", actor_saturation_penalty=0.25)
+    penalized.load_state_dict(plain.state_dict())
+    pre_tanh = plain.online_networks()["actor"].forward_member_first(batch[OBS])  # [F, n, A]
+    expected = plain.actor_loss(batch)["loss_actor"] + 0.25 * pre_tanh.pow(2).mean()
+    torch.testing.assert_close(penalized.actor_loss(batch)["loss_actor"], expected)
+    # with the critics silenced, the penalty's gradient step shrinks every pre-tanh output
+    for name, net in penalized.online_networks().items():
+        if name != "actor":
+            net.net.layers()[-1][0].data.zero_()
+            net.net.layers()[-1][1].data.zero_()
+    penalized.actor_loss(batch)["loss_actor"].backward()
+    with torch.no_grad():
+        for param in penalized.actor_parameters():
+            param -= 1e-3 * param.grad
+    after = penalized.online_networks()["actor"].forward_member_first(batch[OBS])
+    assert after.pow(2).mean() < pre_tanh.pow(2).mean()

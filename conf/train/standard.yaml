@@ -20,6 +20,7 @@ tau: 0.0055
 exploration_sigma_init: 0.32
 exploration_sigma_end: 0.05
 exploration_anneal_fraction: 0.6
+actor_saturation_penalty: 0.0
 eval_every_frames: 100
 eval_envs: 8
 final_eval_envs: 32

@@ -78,6 +78,9 @@ class TrainConfig:
     exploration_sigma_init: float = 0.32
     exploration_sigma_end: float = 0.05
     exploration_anneal_fraction: float = 0.6  # of total_decisions
+    # c of c * mean(x^2) on the actors' pre-tanh outputs x, added to the actor loss (beyond SPEC 8;
+    # 0: off). Saturated actions pass almost no gradient (docs/results/tuning/)
+    actor_saturation_penalty: float = 0.0
     eval_every_frames: int = 25  # frames (of N slots) of training between periodic evaluations
     eval_envs: int = 8  # held-out scenarios of the periodic evaluations (whole episodes, [D14])
     final_eval_envs: int = 32  # held-out scenarios of the final evaluation and the references [D14]
@@ -194,6 +197,7 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
             f"a number in [0, exploration_sigma_init={hp.exploration_sigma_init}]",
         ),
         ("train.exploration_anneal_fraction", 0 < hp.exploration_anneal_fraction <= 1, "a number in (0, 1]"),
+        ("train.actor_saturation_penalty", hp.actor_saturation_penalty >= 0, "a number >= 0 (0: off)"),
         ("train.threads", hp.threads >= 0, "an integer >= 0 (0: torch's default)"),
     ]
 

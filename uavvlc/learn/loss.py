@@ -8,6 +8,9 @@ exist and what each learns (``AlgoConfig``):
   ``r + gamma Q'(o', pi'(o'))``;
 - optionally the twin global critics ``Q_G1, Q_G2(o, a)`` learning ``r_G`` with TD3 targets: the
   min of the twin targets, the target policy smoothed by clipped Gaussian noise;
+- optionally (``train.actor_saturation_penalty = c > 0``, also beyond SPEC 8) a penalty
+  ``c mean(x^2)`` on the actors' pre-tanh outputs ``x``, whose tanh passes almost no gradient
+  once saturated;
 - optionally (``twin_local_critic``, an extension beyond SPEC 8, off in every algorithm of the
   paper) a twin ``Q_f2`` of each per-agent critic, with the same TD3 targets for both
   (``r + gamma min_k Q_fk'(o', pi'(o') + clipped noise)``), a test of the per-agent critics'
@@ -71,10 +74,12 @@ class MultiAgentDDPGLoss(LossModule):
         algo: AlgoConfig,
         gamma: float,
         local_critic_twin: TensorDictModule | None = None,
+        saturation_penalty: float = 0.0,
     ):
         super().__init__()
         self.algo = algo
         self.gamma = gamma
+        self.saturation_penalty = float(saturation_penalty)
         self.actor_network = actor
         self.local_critic = local_critic
         self.global_critic = global_critic
@@ -230,7 +235,8 @@ class MultiAgentDDPGLoss(LossModule):
         """Per-agent values ``[F, n, 1]`` that agent f's actor ascends, by critic."""
         keys = self.tensor_keys
         obs, batch_action = batch.get(keys.observation), batch.get(keys.action)
-        policy_action = self.policy(obs)  # [F, n, A]
+        pre_tanh = self.nets["actor"].forward_member_first(obs)  # [F, n, A]
+        policy_action = pre_tanh.tanh()
         rows = None
         if self.algo.critic == "centralized" or self.has_global:
             # row f: the joint input with agent f's action from its policy, the others' from the batch
@@ -241,6 +247,8 @@ class MultiAgentDDPGLoss(LossModule):
             terms = {"local": self.local_value(obs, policy_action, detach=True)}
         if self.has_global:  # Q_G1 alone, as TD3 does
             terms["global"] = self.nets["global_critic"].net.member(rows, 0, detach=True)
+        if self.saturation_penalty:  # -c mean_A(x^2) of the pre-tanh outputs: pulls them off the bounds
+            terms["saturation"] = -self.saturation_penalty * pre_tanh.pow(2).mean(-1, keepdim=True)
         return terms
 
     def actor_loss(self, batch: TensorDictBase) -> TensorDict:

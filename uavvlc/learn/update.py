@@ -22,7 +22,15 @@ def build_loss(env, algo: AlgoConfig, hp: TrainConfig) -> MultiAgentDDPGLoss:
     local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
     global_critic = make_global_critic(env, hp.global_critic_hidden) if algo.twin_global_critic else None
     twin = make_local_critic(env, hp.local_critic_hidden, algo.critic) if algo.twin_local_critic else None
-    return MultiAgentDDPGLoss(actor, local_critic, global_critic, algo, gamma=hp.gamma, local_critic_twin=twin)
+    return MultiAgentDDPGLoss(
+        actor,
+        local_critic,
+        global_critic,
+        algo,
+        gamma=hp.gamma,
+        local_critic_twin=twin,
+        saturation_penalty=hp.actor_saturation_penalty,
+    )
 
 
 def make_optimizers(loss: MultiAgentDDPGLoss, hp: TrainConfig) -> tuple[torch.optim.Adam, torch.optim.Adam]:
