@@ -4,7 +4,8 @@
 
 Each row: whole episodes from reset on the held-out scenarios of the evaluation ([D14], through
 :func:`uavvlc.learn.evaluation.evaluate`, the path of every run's references), steady state (last
-10% of frames) and episode mean, mean ± sd over the scenarios. A few seconds per row on 2 cores.
+10% of frames) and episode mean, mean ± sd over the scenarios. About 2.5 minutes for the table
+(10 rows) on this 2-core machine.
 """
 
 from __future__ import annotations

@@ -8,13 +8,13 @@ exist and what each learns (``AlgoConfig``):
   ``r + gamma Q'(o', pi'(o'))``;
 - optionally the twin global critics ``Q_G1, Q_G2(o, a)`` learning ``r_G`` with TD3 targets: the
   min of the twin targets, the target policy smoothed by clipped Gaussian noise;
-- optionally (``train.actor_saturation_penalty = c > 0``, also beyond SPEC 8) a penalty
-  ``c mean(x^2)`` on the actors' pre-tanh outputs ``x``, whose tanh passes almost no gradient
-  once saturated;
 - optionally (``twin_local_critic``, an extension beyond SPEC 8, off in every algorithm of the
   paper) a twin ``Q_f2`` of each per-agent critic, with the same TD3 targets for both
   (``r + gamma min_k Q_fk'(o', pi'(o') + clipped noise)``), a test of the per-agent critics'
-  overestimation (docs/results/tuning/).
+  overestimation (docs/results/tuning/);
+- optionally (``train.actor_saturation_penalty = c > 0``, also beyond SPEC 8, for any algorithm)
+  an actor term: ``c mean(x^2)`` of the actors' pre-tanh outputs ``x``, whose tanh passes almost
+  no gradient once saturated.
 
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
 coming from the batch (MADDPG): ``-(Q_G1(o, a_-f, pi_f(o_f)) + Q_f(o_f, pi_f(o_f)))`` for
