@@ -5,6 +5,7 @@ from tensordict import TensorDict
 
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
+from uavvlc.learn.transforms import AgentDone
 
 
 def make_env(batch_size: int = 4, seed: int = 0, **scenario) -> UavVlcEnv:
@@ -31,3 +32,10 @@ def action_for(cfg: ScenarioConfig, batch: int, accel=0.0, assoc=-1.0, power=-1.
     action[..., 3 : 3 + M] = assoc
     action[..., 3 + M :] = power
     return action
+
+
+def transitions(env: UavVlcEnv, steps: int, **rollout) -> TensorDict:
+    """``steps`` steps of every scenario, flattened ``[B * steps]``, with the per-agent episode ends
+    the losses read (what the training collector's postproc writes)."""
+    data = env.rollout(steps, break_when_any_done=False, **rollout)
+    return AgentDone.from_env(env)(data).reshape(-1)

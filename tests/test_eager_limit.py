@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from helpers import make_env
+from helpers import transitions as rollout_transitions
 from uavvlc.bench.limit import EagerLimit, storage_from
 from uavvlc.learn.config import ALGORITHMS, AlgoConfig, TrainConfig, load_group_option
 from uavvlc.learn.update import Updater, build_loss
@@ -18,7 +19,7 @@ HP = TrainConfig(actor_hidden=[16, 8], local_critic_hidden=[16], global_critic_h
 
 
 def transitions(loss, env, steps=8):
-    data = env.rollout(steps, break_when_any_done=False).reshape(-1)
+    data = rollout_transitions(env, steps)
     data["next", "agents", "reward"] = torch.randn_like(data["next", "agents", "reward"])  # varied targets
     return data.select(*loss.in_keys)
 

@@ -91,7 +91,9 @@ def test_torchrl_multi_agent_conventions():
     torch.testing.assert_close(info["power"].squeeze(-1), td["next", "info", "power"].sum(-1))
     assert torch.equal(info["served_users"].squeeze(-1), td["next", "info", "association"].sum(-1).float())
     torch.testing.assert_close(info["boundary_hits"].sum(-2), td["next", "info", "boundary_hits"])
-    assert td["next", "agents", "done"].shape == (3, 3, 4, 1)
+    # the episode's end at the root only, as VmasEnv has it: TorchRL's DoneTransform expands it
+    assert env.done_keys == ["done", "terminated", "truncated"]
+    assert td["next", "done"].shape == (3, 3, 1) and "done" not in td["next", "agents"].keys()
 
 
 def test_render_draws_an_rgb_picture_of_the_last_step():

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from helpers import make_env
+from helpers import make_env, transitions
 from uavvlc.learn.config import AlgoConfig, TrainConfig, load_group_option
 from uavvlc.learn.models import ACTION, OBS
 from uavvlc.learn.update import Updater, build_loss
@@ -14,7 +14,7 @@ SMALL = TrainConfig(actor_hidden=[32], local_critic_hidden=[32], global_critic_h
 def batch_and_loss(algo="modified", n=32, seed=0, **train):
     torch.manual_seed(seed)
     env = make_env(4, num_uavs=3, num_users=4)
-    data = env.rollout(n // 4).reshape(-1)
+    data = transitions(env, n // 4)
     hp = TrainConfig(**{**SMALL.__dict__, **train})
     return data, build_loss(env, load_group_option("algo", algo, AlgoConfig), hp)
 

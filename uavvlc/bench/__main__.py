@@ -11,13 +11,19 @@ import torch
 from uavvlc.bench import env, updates
 
 
-def main(argv: list[str] | None = None) -> None:
+def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    """The command line, and its subcommands' parsers by name."""
     parser = argparse.ArgumentParser(prog="python -m uavvlc.bench", description=__doc__)
     sub = parser.add_subparsers(dest="what", required=True)
-    env.add_arguments(sub.add_parser("env", help="env.rollout throughput against the scalar reference"))
+    env.add_arguments(sub.add_parser("env", help="env.rollout throughput (beside the scalar reference: --reference)"))
     updates.add_arguments(sub.add_parser("train", help="one update of each algorithm against two baselines"))
     for name in ("env", "train"):
         sub.choices[name].add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    return parser, dict(sub.choices)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser, _ = make_parser()
     args = parser.parse_args(argv)
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # storage-initialization notices
     if args.threads:

@@ -1,13 +1,16 @@
-"""``python -m uavvlc.bench env``: ``env.rollout`` throughput beside the scalar reference.
+"""``python -m uavvlc.bench env``: ``env.rollout`` throughput, beside the scalar reference on request.
 
 The baseline is the scalar reference of ``tests/reference.py`` (plain Python loops, one scenario
-at a time), which is also what the differential test checks the env against, timed in the same
-process.
+at a time), which is also what the differential test checks the env against. It lives with the
+tests, not in the package (an installed ``uavvlc`` has no ``tests/``), so the bench times it only
+when given its file: ``--reference tests/reference.py`` from a source checkout; then both run in
+the same process and the table has a ratio column.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import time
 from pathlib import Path
@@ -18,16 +21,22 @@ from uavvlc.bench.timing import ratio
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
 
-REFERENCE_PATH = Path(__file__).resolve().parents[2] / "tests" / "reference.py"
+REFERENCE_OPTION = "--reference"
+SLOTS_PER_DECISION = (1, 2, 4, 5, 10, 20, 25, 50, 100)  # the divisors of N = 100
 
 
-def load_reference():
-    """The scalar reference, from a source checkout (it lives with the tests)."""
-    if not REFERENCE_PATH.exists():
-        return None
-    spec = importlib.util.spec_from_file_location("uavvlc_scalar_reference", REFERENCE_PATH)
+def load_reference(path: str | Path):
+    """The scalar reference module from its file (``tests/reference.py`` of a source checkout)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SystemExit(f"{REFERENCE_OPTION} {path}: no such file (the scalar reference is tests/reference.py)")
+    spec = importlib.util.spec_from_file_location("uavvlc_scalar_reference", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    if not hasattr(module, "reference_step"):
+        raise SystemExit(
+            f"{REFERENCE_OPTION} {path}: no reference_step in it (the scalar reference is tests/reference.py)"
+        )
     return module
 
 
@@ -62,32 +71,39 @@ def time_step(cfg: ScenarioConfig, batch: int, seconds: float, device: str) -> f
 
 
 def time_reference(reference, cfg: ScenarioConfig, seconds: float) -> float:
-    """Seconds per scenario-step of the scalar reference, on random states and actions."""
+    """Seconds per scenario-step of the scalar reference, on random states and actions.
+
+    The steps run on from slot 0 through frame starts, as the env's do. The reference draws no
+    random numbers (its user-velocity redraw is the deterministic part of Gauss-Markov, one call
+    per user and frame), so it is timed with ``gauss_markov_sigma = 0``: the physics per slot,
+    which is what is compared, is the same.
+    """
+    cfg = dataclasses.replace(cfg, user_mobility="gauss_markov", gauss_markov_sigma=0.0)
     env = UavVlcEnv(cfg, batch_size=1, seed=0)
     state = {key: value[0].tolist() for key, value in env.random_state().items()}
-    state["slot"] = 1  # mid-frame: no user velocity redraw (the reference draws none)
+    state["slot"] = 0
     generator = torch.Generator().manual_seed(0)
     steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    while time.perf_counter() - start < seconds or steps == 0:
         action = (torch.rand(cfg.num_uavs, cfg.action_dim, generator=generator) * 2 - 1).tolist()
         out = reference.reference_step(cfg, state, action)
         state = {key: out[key] for key in ("uav_position", "uav_velocity", "uav_acceleration")} | {
             "user_position": out["user_position"],
             "user_velocity": out["user_velocity"],
-            "slot": 1,
+            "slot": state["slot"] + cfg.slots_per_decision,
         }
         steps += 1
     return (time.perf_counter() - start) / steps
 
 
 def bench_env(args: argparse.Namespace) -> None:
-    reference = None if args.no_reference else load_reference()
+    reference = load_reference(args.reference) if args.reference else None
     print(
         f"# env.rollout with random actions; torch threads={torch.get_num_threads()}, device={args.device}, "
         f"slots per decision S={args.slots_per_decision}"
     )
     if reference is None:
-        print("# scalar reference not found (run from a source checkout): no ratio column")
+        print(f"# no scalar reference timed ({REFERENCE_OPTION} tests/reference.py adds it): no ratio column")
     print(
         "| F | M | B | decisions/s | env-slots/s | ns per link-slot | step-only slots/s | reference slots/s | ratio |"
     )
@@ -121,10 +137,15 @@ def bench_env(args: argparse.Namespace) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024, 4096])
     parser.add_argument("--sizes", type=_size, nargs="+", default=[(3, 9), (5, 15)], help="F,M pairs, e.g. 3,9 5,15")
-    parser.add_argument("--slots-per-decision", type=int, default=1, choices=[1, 2, 4, 5, 10, 20, 25, 50, 100])
+    parser.add_argument("--slots-per-decision", type=int, default=1, choices=SLOTS_PER_DECISION)
     parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     parser.add_argument("--device", default="cpu")
-    parser.add_argument("--no-reference", action="store_true")
+    parser.add_argument(
+        REFERENCE_OPTION,
+        metavar="PATH",
+        default=None,
+        help="time the scalar reference of this file beside the env (tests/reference.py of a source checkout)",
+    )
 
 
 def _size(text: str) -> tuple[int, int]:

@@ -24,6 +24,7 @@ from uavvlc.bench.timing import ratio, time_calls
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.config import ALGORITHMS, AlgoConfig, TrainConfig, load_group_option
+from uavvlc.learn.transforms import AgentDone
 from uavvlc.learn.update import Updater, build_loss
 
 NETWORK_KEYS = ("actor_hidden", "local_critic_hidden", "global_critic_hidden")
@@ -43,7 +44,8 @@ def transitions(num_decisions: int = 2048):
     """Transitions of the default scenario with random actions (all that any algorithm reads)."""
     env = UavVlcEnv(ScenarioConfig(), batch_size=64, seed=0)
     keys = build_loss(env, load_group_option("algo", "modified", AlgoConfig), TrainConfig()).in_keys
-    return env.rollout(num_decisions // 64, break_when_any_done=False).reshape(-1).select(*keys)
+    data = AgentDone.from_env(env)(env.rollout(num_decisions // 64, break_when_any_done=False))
+    return data.reshape(-1).select(*keys)
 
 
 def interleaved(calls: dict, seconds: float, rounds: int) -> dict[str, list[float]]:

@@ -2,8 +2,9 @@
 
 Multi-agent conventions of TorchRL (as VMAS and PettingZoo envs have them): every UAV is an
 agent of one group ``"agents"``; the group's entries are ``("agents", ...)`` with batch shape
-``[B, F]``: ``observation``, ``action``, ``reward`` (the one reward key, ``env.reward_key``),
-``done``/``terminated``/``truncated`` and per-UAV diagnostics under ``info``. The global reward
+``[B, F]``: ``observation``, ``action``, ``reward`` (the one reward key, ``env.reward_key``) and
+per-UAV diagnostics under ``info``; the episode's end (``done``/``terminated``/``truncated``) is at
+the root only, ``[B, 1]``, as ``VmasEnv`` has it. The global reward
 of the global critics is an observation entry ``"global_reward"`` ``[B, 1]``: in the data where the
 loss reads it (``("next", "global_reward")``), out of the reward spec, so that ``RewardSum`` and
 ``env.reward_key`` see the agents' reward only.
@@ -72,12 +73,12 @@ def make_specs(cfg: ScenarioConfig, batch: int, dtype: torch.dtype, device) -> E
         reward=Composite(
             {GROUP: Composite(reward=Unbounded((B, F, 1), dtype=dtype), shape=(B, F))}, shape=(B,), device=device
         ),
-        # the episode's end at the root [B, 1] and per agent [B, F, 1] (shaped like the agents'
-        # reward: what a per-agent value target reads); partial resets use the root "_reset"
-        # only (TorchRL drops nested resets under a root one)
+        # the episode's end at the root only [B, 1], as VmasEnv has it (every UAV's episode ends
+        # together): what needs it per agent, shaped like the agents' reward (a per-agent value
+        # target), gets it from uavvlc.learn.transforms.AgentDone in the training pipeline, as
+        # TorchRL's multi-agent scripts do with their DoneTransform
         done=Composite(
             {flag: Categorical(2, (B, 1), dtype=torch.bool) for flag in DONE_FLAGS},
-            **{GROUP: Composite({f: Categorical(2, (B, F, 1), dtype=torch.bool) for f in DONE_FLAGS}, shape=(B, F))},
             shape=(B,),
             device=device,
         ),

@@ -33,7 +33,7 @@ class UavVlcEnv(EnvBase):
     Keys: ``("agents", "observation")`` ``[B, F, obs]``, ``("agents", "action")`` ``[B, F, 3 + 2M]``
     in ``[-1, 1]`` (layout: :attr:`action_layout`), ``("agents", "reward")`` ``[B, F, 1]``,
     ``"global_reward"`` ``[B, 1]`` (an observation entry, for the global critics),
-    ``done``/``terminated``/``truncated`` ``[B, 1]`` and per agent ``[B, F, 1]``, per-UAV
+    ``done``/``terminated``/``truncated`` ``[B, 1]`` (at the root only, as ``VmasEnv``), per-UAV
     diagnostics under ``("agents", "info")``, the physical state under ``("state", ...)`` and the
     step's diagnostics under ``("info", ...)``.
     """
@@ -274,7 +274,6 @@ class UavVlcEnv(EnvBase):
         terminated = torch.zeros_like(truncated)  # episodes only truncate
         flags = dict(zip(DONE_FLAGS, (truncated | terminated, terminated, truncated), strict=True))
         agents = {"observation": observation, "info": agent_info}
-        agents |= {flag: value.unsqueeze(-2).expand(B, F, 1).clone() for flag, value in flags.items()}
         if reward is not None:
             agents["reward"] = reward
         agents = TensorDict(agents, batch_size=(B, F), device=self.device)

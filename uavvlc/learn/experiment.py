@@ -33,6 +33,7 @@ from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
+from uavvlc.learn.transforms import AgentDone
 from uavvlc.learn.update import NonFiniteLoss, Updater, build_loss, summarize
 from uavvlc.policies import HeuristicPolicy, RandomPolicy
 
@@ -113,6 +114,7 @@ class Experiment:
             frames_per_batch=self.decisions_per_frame,
             total_frames=remaining * self.decisions_per_frame,
             init_random_frames=max(0, self.run.train.init_random_decisions - self.progress.decisions),
+            postproc=AgentDone.from_env(self.env),  # the per-agent episode end the critics' targets read
             auto_register_policy_transforms=False,
         )
 

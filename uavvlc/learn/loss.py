@@ -54,7 +54,8 @@ class MultiAgentDDPGLoss(LossModule):
 
         observation: NestedKey = ("agents", "observation")
         action: NestedKey = ("agents", "action")
-        # under "next": the per-agent critics' reward and episode ends [n, F, 1] ...
+        # under "next": the per-agent critics' reward and episode ends [n, F, 1] (the env has the
+        # episode end at the root; uavvlc.learn.transforms.AgentDone writes it per agent) ...
         reward: NestedKey = ("agents", "reward")
         done: NestedKey = ("agents", "done")
         terminated: NestedKey = ("agents", "terminated")

@@ -19,5 +19,8 @@ def collector_carrier(collector: Collector) -> TensorDictBase:
 
 
 def restore_collector_carrier(collector: Collector, carrier: TensorDictBase) -> None:
-    """Make the collector step from ``carrier`` next (entries of a :func:`collector_carrier`)."""
-    collector._carrier.update(carrier)
+    """Make the collector step from ``carrier`` next (entries of a :func:`collector_carrier`; entries
+    the collector does not carry, such as the per-agent episode ends of checkpoints written before
+    the env kept them at the root only, are left out)."""
+    current = collector._carrier
+    current.update(carrier.select(*current.keys(True, True), strict=False))

@@ -1,0 +1,71 @@
+"""Every option of ``python -m uavvlc.bench`` runs (tiny timings), and no option is left untried."""
+
+from pathlib import Path
+
+import pytest
+
+from uavvlc.bench import env as bench_env
+from uavvlc.bench.__main__ import main, make_parser
+
+REFERENCE = str(Path(__file__).with_name("reference.py"))
+FAST_ENV = ["--seconds", "0.01", "--batches", "2", "--sizes", "1,2"]
+FAST_TRAIN = ["--seconds", "0.01", "--rounds", "1", "--batch-size", "8", "--updates-per-sample", "1"]
+# every invocation the test runs; together they use every option of every subcommand
+RUNS = {
+    "env-reference": ["env", *FAST_ENV, "--reference", REFERENCE, "--device", "cpu", "--threads", "1"],
+    # the crash of issue 16: several slots per decision, the reference timed across frame starts
+    "env-slots-10": [
+        "env",
+        "--slots-per-decision",
+        "10",
+        "--batches",
+        "8",
+        "--sizes",
+        "3,9",
+        "--seconds",
+        "0.01",
+        "--reference",
+        REFERENCE,
+    ],  # fmt: skip
+    "env-one-decision-per-frame": ["env", *FAST_ENV, "--slots-per-decision", "100", "--reference", REFERENCE],
+    "env-no-reference": ["env", *FAST_ENV],
+    "train": ["train", *FAST_TRAIN, "--algos", "modified", "ddpg", "--sizes", "quick", "--threads", "1"],
+}
+
+
+def options_used(argv: list[str]) -> set[str]:
+    """The destinations of the ``--options`` in ``argv`` (``--slots-per-decision`` -> slots_per_decision)."""
+    return {item[2:].replace("-", "_") for item in argv if item.startswith("--")}
+
+
+def test_every_option_of_every_subcommand_is_run_here():
+    parser, subcommands = make_parser()
+    for name in subcommands:
+        options = set(vars(parser.parse_args([name]))) - {"what"}
+        used = set().union(*(options_used(argv) for argv in RUNS.values() if argv[0] == name))
+        assert options <= used, f"bench {name}: options not run by this test: {sorted(options - used)}"
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_bench_runs(name, capsys):
+    main(RUNS[name])
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and not line.startswith("| F |")]
+    rows = [row for row in rows if not row.startswith("| algo")]
+    assert rows, out
+    if "--reference" in RUNS[name]:  # the ratio column is filled
+        assert all(not row.rstrip(" |").endswith("-") for row in rows), out
+    elif name.startswith("env"):
+        assert all(row.rstrip(" |").endswith("-") for row in rows), out
+
+
+def test_every_slots_per_decision_choice_runs_with_the_reference():
+    reference = bench_env.load_reference(REFERENCE)
+    for slots in bench_env.SLOTS_PER_DECISION:
+        cfg = bench_env.ScenarioConfig(num_uavs=1, num_users=2, decisions_per_frame=100 // slots)
+        assert bench_env.time_reference(reference, cfg, 0.0) > 0
+
+
+def test_a_missing_reference_file_is_one_clear_error(tmp_path):
+    with pytest.raises(SystemExit, match="no such file"):
+        main(["env", *FAST_ENV, "--reference", str(tmp_path / "missing.py")])
