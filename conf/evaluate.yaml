@@ -1,5 +1,6 @@
 # Evaluate a policy on held-out scenarios:
-#   python -m uavvlc.evaluate policy=heuristic|random|checkpoint:PATH [scenario.key=value ...]
+#   python -m uavvlc.evaluate policy=heuristic|ceiling|random|checkpoint:PATH [scenario.key=value ...]
+#   [control.motion=heuristic|control.allocation=heuristic: policy=random draws only the other part]
 # With policy=checkpoint:PATH the scenario is the checkpoint's, unless overridden here.
 defaults:
   - evaluate_schema

@@ -171,7 +171,7 @@ def test_make_policy_parses_the_three_forms_and_names_them_on_error(tmp_path):
     assert isinstance(make_policy("random", env), RandomPolicy)
     assert isinstance(make_policy("heuristic", env), HeuristicPolicy)
     for bad in ("greedy", "checkpoint:", "Heuristic"):
-        with pytest.raises(ConfigError, match="allowed random, heuristic, checkpoint:PATH"):
+        with pytest.raises(ConfigError, match="allowed random, heuristic, ceiling, checkpoint:PATH"):
             make_policy(bad, env)
     with pytest.raises(ConfigError, match="no such checkpoint file"):
         make_policy(f"checkpoint:{tmp_path / 'missing.pt'}", env)
@@ -185,7 +185,7 @@ def compose_evaluate(*overrides):
         return compose(config_name="evaluate", overrides=list(overrides))
 
 
-@pytest.mark.parametrize("policy", ["heuristic", "random"])
+@pytest.mark.parametrize("policy", ["heuristic", "ceiling", "random"])
 def test_cli_evaluates_reference_policies_like_training(tmp_path, policy):
     overrides = [f"policy={policy}", "envs=3", "scenario.frames_per_episode=2", "scenario.decisions_per_frame=5"]
     result = evaluate_cli.run_evaluation(compose_evaluate(*overrides), tmp_path, overrides)
@@ -215,7 +215,7 @@ def test_cli_main_prints_a_table_and_writes_evaluation_json(tmp_path, monkeypatc
 
 
 def test_cli_rejects_an_unknown_policy(tmp_path):
-    with pytest.raises(ConfigError, match="allowed random, heuristic, checkpoint:PATH"):
+    with pytest.raises(ConfigError, match="allowed random, heuristic, ceiling, checkpoint:PATH"):
         evaluate_cli.run_evaluation(compose_evaluate("policy=greedy"), tmp_path)
 
 

@@ -1,4 +1,4 @@
-"""Evaluate a policy: ``python -m uavvlc.evaluate policy=heuristic|random|checkpoint:PATH [key=value ...]``.
+"""Evaluate a policy: ``python -m uavvlc.evaluate policy=heuristic|ceiling|random|checkpoint:PATH [key=value ...]``.
 
 A Hydra entry point over ``conf/`` (primary config ``conf/evaluate.yaml``, the ``scenario`` group
 of training). It runs the policy deterministically for whole episodes from reset on held-out
@@ -7,13 +7,14 @@ evaluation and its references take, so learned and reference policies are measur
 it prints the episode and steady-state means with their spread over the scenarios and writes
 ``evaluation.json`` into the run folder. With ``policy=checkpoint:PATH`` the scenario is the
 checkpoint's own, with any ``scenario.key=value`` overrides applied on top (``scenario=NAME``
-replaces it).
+replaces it), and so is its partial control [D15]; ``policy=random control.motion=heuristic``
+draws only the allocation (``control.allocation=heuristic``: only the motion), the heuristic the rest.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
@@ -21,15 +22,18 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.config import CONF_DIR, register_configs
+from uavvlc.learn.config import CONF_DIR, ControlConfig, control_split, register_configs
 from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
+from uavvlc.learn.transforms import with_control
 from uavvlc.policies import CHECKPOINT_PREFIX
 
 
 @dataclass
 class EvaluateConfig:
     scenario: ScenarioConfig = MISSING
-    policy: str = "heuristic"  # random | heuristic | checkpoint:PATH
+    policy: str = "heuristic"  # random | heuristic | ceiling | checkpoint:PATH
+    # [D15] for policy=random: the part it draws (the heuristic the rest); a checkpoint has its own
+    control: ControlConfig = field(default_factory=ControlConfig)
     seed: int = 10_000  # held-out scenarios: train.eval_seed's default
     envs: int = 32  # held-out scenarios, one whole episode each (train.final_eval_envs's default)
     device: str = "cpu"
@@ -68,14 +72,24 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
     if problems:
         raise ConfigError("invalid evaluate config:\n  " + "\n  ".join(problems))
     spec = str(cfg.policy)
+    control = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ControlConfig), cfg.control))
+    set_control = [item for item in overrides if item.lstrip("+~").startswith("control")]
     if spec.startswith(CHECKPOINT_PREFIX):
         _, run = load_checkpoint_policy(spec, device=cfg.device)
-        scenario = scenario_for(cfg, run.scenario, overrides)
+        if set_control:
+            raise ConfigError(f"{set_control}: a checkpoint is evaluated under its own control ({run.control})")
+        scenario, control = scenario_for(cfg, run.scenario, overrides), run.control
         source = "checkpoint"
     else:
+        if set_control and spec != "random":
+            raise ConfigError(
+                f"{set_control}: control.* applies to policy=random (and checkpoints' own); "
+                f"policy={spec} decides the whole action"
+            )
         scenario = ScenarioConfig.from_node(cfg.scenario)
         source = "config"
     env = UavVlcEnv(scenario, batch_size=cfg.envs, device=cfg.device, seed=cfg.seed)
+    env = with_control(env, control_split(control, scenario))
     metrics = evaluate(make_policy(spec, env, seed=cfg.seed), env, cfg.seed)
     result = {
         "policy": spec,
@@ -85,6 +99,7 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
         "decisions_per_scenario": scenario.decisions_per_episode,
         "scenario_source": source,
         "scenario": scenario.to_dict(),
+        "control": {"motion": control.motion, "allocation": control.allocation},
         "metrics": metrics,
     }
     out = Path(output_dir)

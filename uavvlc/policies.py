@@ -1,8 +1,9 @@
-"""Reference policies beside the learned ones (SPEC 10): uniform random, and a non-learning heuristic.
+"""Reference policies beside the learned ones (SPEC 10, [D17]): uniform random, a non-learning
+heuristic, and the ceiling (no trajectory design, the heuristic's allocation).
 
-Both are plain callables ``td -> td`` writing ``("agents", "action")`` ``[B, F, 3 + 2M]`` in
+All are plain callables ``td -> td`` writing ``("agents", "action")`` ``[B, F, 3 + 2M]`` in
 ``[-1, 1]``, so ``env.rollout(policy=...)`` and :func:`uavvlc.learn.evaluation.evaluate` take them
-as they take a trained actor. :func:`make_policy` builds one from ``"random"`` or ``"heuristic"``.
+as they take a trained actor. :func:`make_policy` builds one from ``"random"``, ``"heuristic"`` or ``"ceiling"``.
 
 The heuristic (docs/model.md, "Reference policies") reads the physical state under
 ``("state", ...)`` and the config from ``env.cfg``, and evaluates every candidate decision with the
@@ -29,7 +30,7 @@ from uavvlc.matching import greedy_match, max_matching
 
 ACTION = ("agents", "action")
 CHECKPOINT_PREFIX = "checkpoint:"
-POLICY_SPECS = ("random", "heuristic", f"{CHECKPOINT_PREFIX}PATH")
+POLICY_SPECS = ("random", "heuristic", "ceiling", f"{CHECKPOINT_PREFIX}PATH")
 # the random policy's stream is derived from its seed, away from the env's stream of the same seed
 _RANDOM_STREAM = 0x5DEECE66D
 
@@ -97,13 +98,19 @@ class HeuristicPolicy:
 
     # the policy -------------------------------------------------------------------------------
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
-        cfg = self.cfg
-        uav_position = td.get(("state", "uav_position"))
-        uav_velocity = td.get(("state", "uav_velocity"))
-        user_position = td.get(("state", "user_position"))
-        gain = channel_gain(cfg.channel, uav_position, user_position)  # what the env will use
+        return td.set(ACTION, self.action(td))
 
-        motion = self.motion_action(uav_position, uav_velocity, user_position)
+    def action(self, td: TensorDictBase) -> torch.Tensor:
+        """The raw action ``[B, F, 3 + 2M]`` for the state under ``("state", ...)``."""
+        uav_position = td.get(("state", "uav_position"))
+        motion = self.motion_action(uav_position, td.get(("state", "uav_velocity")), td.get(("state", "user_position")))
+        preference, power = self.allocation(uav_position, td.get(("state", "user_position")))
+        return layout_of(self.cfg).compose(motion, preference, power).to(self.env.dtype)
+
+    def allocation(self, uav_position: torch.Tensor, user_position: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The slot-level part: ``u_assoc`` and ``u_pow`` ``[B, F, M]`` for the UAVs where they are."""
+        cfg = self.cfg
+        gain = channel_gain(cfg.channel, uav_position, user_position)  # what the env will use
         preference = self.association_preference(gain)
         association = associate(cfg, preference, gain)
         # admission: a UAV that cannot meet R_min on all its links within its budget drops the
@@ -113,9 +120,7 @@ class HeuristicPolicy:
         dropping = (association & ~admitted).any(-1, keepdim=True)
         preference = torch.where(dropping & ~admitted, -1.0, preference)
         association = associate(cfg, preference, gain)
-        power = self.power_action(gain, association)
-        action = layout_of(cfg).compose(motion, preference, power)
-        return td.set(ACTION, action.to(self.env.dtype))
+        return preference, self.power_action(gain, association)
 
     # trajectory -------------------------------------------------------------------------------
     def cluster_targets(self, uav_position: torch.Tensor, user_position: torch.Tensor) -> torch.Tensor:
@@ -243,6 +248,37 @@ class HeuristicPolicy:
         return power
 
 
+class CeilingPolicy:
+    """[D17] No trajectory design: every UAV climbs at full command to ``z_max`` and holds over the
+    disk's centre; association and power are the heuristic's for where the UAVs are.
+
+    Horizontal command ``clip(k_p (c - q) - k_v v, -1, 1)`` (``c`` the disk's centre, a PD pull),
+    vertical command ``+1`` (confinement holds it at ``z_max``). High up, a UAV's cone covers the
+    whole disk, so nobody is in outage and rate and power are near zero: a learned policy that
+    does not beat this one has learned no trajectory.
+    """
+
+    def __init__(self, env, position_gain: float = 0.2, velocity_gain: float = 0.8):
+        self.env, self.cfg = env, env.cfg
+        self.position_gain, self.velocity_gain = position_gain, velocity_gain
+        self.heuristic = HeuristicPolicy(env)
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        return td.set(ACTION, self.action(td))
+
+    def action(self, td: TensorDictBase) -> torch.Tensor:
+        uav_position = td.get(("state", "uav_position"))
+        motion = self.motion_action(uav_position, td.get(("state", "uav_velocity")))
+        preference, power = self.heuristic.allocation(uav_position, td.get(("state", "user_position")))
+        return layout_of(self.cfg).compose(motion, preference, power).to(self.env.dtype)
+
+    def motion_action(self, uav_position: torch.Tensor, uav_velocity: torch.Tensor) -> torch.Tensor:
+        """``u_acc`` ``[B, F, 3]``: the PD pull to the centre horizontally, full climb vertically."""
+        centre = uav_position.new_tensor([self.cfg.area_center_x, self.cfg.area_center_y])
+        pull = self.position_gain * (centre - uav_position[..., :2]) - self.velocity_gain * uav_velocity[..., :2]
+        return torch.cat([pull.clamp(-1.0, 1.0), torch.ones_like(uav_position[..., 2:])], dim=-1)
+
+
 def _strongest_link(gain: torch.Tensor, association: torch.Tensor) -> torch.Tensor:
     """One-hot ``[..., F, M]`` of each serving UAV's largest-gain served link."""
     best = torch.where(association, gain, -1.0).argmax(-1, keepdim=True)
@@ -256,12 +292,14 @@ def _horizontal_distance(points: torch.Tensor, users: torch.Tensor) -> torch.Ten
 
 
 def make_policy(spec: str, env, seed: int = 0):
-    """A reference policy from ``"random"`` or ``"heuristic"`` (``seed`` seeds the random one).
+    """A reference policy from ``"random"``, ``"heuristic"`` or ``"ceiling"`` (``seed`` seeds the random one).
 
     A trained policy (``"checkpoint:PATH"``) comes from :func:`uavvlc.learn.evaluation.make_policy`.
     """
-    if spec == "random":
-        return RandomPolicy(env, seed=seed)
-    if spec == "heuristic":
-        return HeuristicPolicy(env)
-    raise ConfigError(f"policy={spec!r}: allowed {', '.join(POLICY_SPECS)}")
+    if spec not in REFERENCE_POLICIES:
+        raise ConfigError(f"policy={spec!r}: allowed {', '.join(POLICY_SPECS)}")
+    return REFERENCE_POLICIES[spec](env, seed=seed) if spec == "random" else REFERENCE_POLICIES[spec](env)
+
+
+#: the references every learned policy is judged beside ([D14], [D17]), by name
+REFERENCE_POLICIES = {"heuristic": HeuristicPolicy, "ceiling": CeilingPolicy, "random": RandomPolicy}

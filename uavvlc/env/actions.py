@@ -97,3 +97,53 @@ def velocity_command(cfg: ScenarioConfig, target: torch.Tensor, velocity: torch.
 def acceleration_from_command(cfg: ScenarioConfig, command: torch.Tensor) -> torch.Tensor:
     """``constant_acceleration``: ``a = a_max_axis u_acc``, held for the frame."""
     return cfg.max_acceleration_axis * command
+
+
+# -- partial control [D15]: which parts of the action the agents choose -----------------------------
+CONTROLLERS = ("agents", "heuristic")
+
+
+@dataclass(frozen=True)
+class ControlSplit:
+    """Who chooses each part of a UAV's action [D15]: the motion ``u_acc`` (3 values) and the
+    allocation ``u_assoc, u_pow`` (2M values), each ``"agents"`` or ``"heuristic"``.
+
+    The agents' action holds their parts only, in the layout's order; :meth:`merge` puts it into
+    the executed action, whose other part is the heuristic's decision for the same state.
+    """
+
+    num_users: int
+    motion: str = "agents"
+    allocation: str = "agents"
+
+    def __post_init__(self) -> None:
+        for key in ("motion", "allocation"):
+            if getattr(self, key) not in CONTROLLERS:
+                raise ValueError(f"control.{key}={getattr(self, key)!r}: allowed one of {list(CONTROLLERS)}")
+        if self.motion == self.allocation == "heuristic":
+            raise ValueError("control.motion=heuristic and control.allocation=heuristic: the agents must choose a part")
+
+    @property
+    def full(self) -> bool:
+        """The agents choose the whole action (the paper's design)."""
+        return self.motion == self.allocation == "agents"
+
+    @property
+    def agent_dim(self) -> int:
+        """Values per UAV in the agents' action: ``3 + 2M``, ``3`` (motion) or ``2M`` (allocation)."""
+        return (3 if self.motion == "agents" else 0) + (2 * self.num_users if self.allocation == "agents" else 0)
+
+    def agent_part(self, executed: torch.Tensor) -> torch.Tensor:
+        """The agents' part ``[..., agent_dim]`` of an executed action ``[..., 3 + 2M]``."""
+        if self.full:
+            return executed
+        return executed[..., :3] if self.motion == "agents" else executed[..., 3:]
+
+    def merge(self, heuristic: torch.Tensor, agents: torch.Tensor) -> torch.Tensor:
+        """The executed action ``[..., 3 + 2M]``: ``agents`` ``[..., agent_dim]`` in the agents' part,
+        the heuristic's action ``[..., 3 + 2M]`` elsewhere (gradients flow through ``agents``)."""
+        if self.full:
+            return agents
+        if self.motion == "agents":
+            return torch.cat([agents, heuristic[..., 3:]], dim=-1)
+        return torch.cat([heuristic[..., :3], agents], dim=-1)

@@ -82,14 +82,15 @@ def load_buffer_state(buffer, state: dict[str, Any]) -> None:
 
 def load_policy_and_loss(path: str | Path, device: str = "cpu"):
     """The trained loss module of a checkpoint (actor and critics), with its run config."""
-    from uavvlc.env import UavVlcEnv
+    from uavvlc.learn.config import control_split
     from uavvlc.learn.run_config import to_run_config
+    from uavvlc.learn.transforms import make_env
     from uavvlc.learn.update import build_loss
 
     saved = load(path)
     run = to_run_config(saved["config"])
-    env = UavVlcEnv(run.scenario, batch_size=1, device=device, seed=0)
-    loss = build_loss(env, run.algo, run.train)
+    env = make_env(run, batch_size=1, seed=0, device=device)
+    loss = build_loss(env, run.algo, run.train, control_split(run.control, run.scenario))
     loss.load_state_dict(saved["loss"])
     return loss, run
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from omegaconf import MISSING, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig, non_finite_problems
+from uavvlc.env.actions import CONTROLLERS, ControlSplit
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the Hydra config tree, beside the package
 # the algorithms are the options of conf/algo/ (each defined there once), the paper's first
@@ -98,11 +99,20 @@ class LoggerConfig:
 
 
 @dataclass
+class ControlConfig:
+    """[D15] Who chooses each part of the UAVs' action: ``agents`` (the learned policy) or ``heuristic``."""
+
+    motion: str = "agents"  # the frame-level u_acc
+    allocation: str = "agents"  # the slot-level u_assoc and u_pow
+
+
+@dataclass
 class RunConfig:
     scenario: ScenarioConfig = MISSING
     algo: AlgoConfig = MISSING
     train: TrainConfig = MISSING
     logger: LoggerConfig = MISSING
+    control: ControlConfig = field(default_factory=ControlConfig)
     seed: int = 0
     experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
     resume: str | None = None  # a checkpoint file to continue from
@@ -149,10 +159,19 @@ def register_configs() -> None:
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)
 
 
+def control_split(control: ControlConfig, scenario: ScenarioConfig) -> ControlSplit:
+    """The action's split between the agents and the heuristic [D15] (a ConfigError names a bad value)."""
+    try:
+        return ControlSplit(scenario.num_users, control.motion, control.allocation)
+    except ValueError as err:
+        raise ConfigError(f"invalid control config: {err}") from None
+
+
 def validate_run(run: RunConfig) -> RunConfig:
     """Raise one ConfigError naming every bad key and its allowed values."""
     problems = non_finite_problems(run.algo, "algo.") + non_finite_problems(run.train, "train.")
-    for key, ok, allowed in (*_algo_rules(run.algo), *_train_rules(run.train), *_logger_rules(run.logger)):
+    rules = (*_algo_rules(run.algo), *_train_rules(run.train), *_logger_rules(run.logger), *_control_rules(run.control))
+    for key, ok, allowed in rules:
         if not ok and not any(p.startswith(f"{key}=") for p in problems):
             section, name = key.split(".", 1)
             value = getattr(getattr(run, section), name)
@@ -199,6 +218,15 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
         ("train.exploration_anneal_fraction", 0 < hp.exploration_anneal_fraction <= 1, "a number in (0, 1]"),
         ("train.actor_saturation_penalty", hp.actor_saturation_penalty >= 0, "a number >= 0 (0: off)"),
         ("train.threads", hp.threads >= 0, "an integer >= 0 (0: torch's default)"),
+    ]
+
+
+def _control_rules(control: ControlConfig) -> list[tuple[str, bool, str]]:
+    both = control.motion == control.allocation == "heuristic"
+    return [
+        ("control.motion", control.motion in CONTROLLERS, f"one of {list(CONTROLLERS)}"),
+        ("control.allocation", control.allocation in CONTROLLERS, f"one of {list(CONTROLLERS)}"),
+        ("control.allocation", not both, "'agents' when control.motion='heuristic' (the agents must choose a part)"),
     ]
 
 

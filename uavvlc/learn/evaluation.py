@@ -24,7 +24,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uavvlc.config import ConfigError
 from uavvlc.learn.metrics import ENV_METRICS, per_scenario_steps
-from uavvlc.policies import CHECKPOINT_PREFIX, POLICY_SPECS
+from uavvlc.policies import ACTION, CHECKPOINT_PREFIX, POLICY_SPECS
 from uavvlc.policies import make_policy as make_reference_policy
 
 STEADY_FRACTION = 0.1  # the steady state: the episode's last 10% of frames
@@ -74,8 +74,8 @@ def summarize_episodes(per_step: dict[str, torch.Tensor], decisions_per_frame: i
 
 
 def make_policy(spec: str, env, seed: int = 0):
-    """A policy for ``env`` from ``"random"``, ``"heuristic"`` or ``"checkpoint:PATH"`` (a trained
-    actor, checked to fit the env's F and M: its networks fix them)."""
+    """A policy for ``env`` from ``"random"``, ``"heuristic"``, ``"ceiling"`` or ``"checkpoint:PATH"``
+    (a trained actor, checked to fit the env's F and M and its partial control: its networks fix them)."""
     if not (isinstance(spec, str) and spec.startswith(CHECKPOINT_PREFIX)):
         return make_reference_policy(spec, env, seed=seed)
     actor, run = load_checkpoint_policy(spec, device=str(env.device))
@@ -84,6 +84,12 @@ def make_policy(spec: str, env, seed: int = 0):
         raise ConfigError(
             f"policy={spec}: trained for num_uavs={trained[0]}, num_users={trained[1]}; the scenario "
             f"has num_uavs={env.cfg.num_uavs}, num_users={env.cfg.num_users}"
+        )
+    chooses, acts = actor[-1].spec[ACTION].shape[-1], env.full_action_spec[ACTION].shape[-1]
+    if chooses != acts:
+        raise ConfigError(
+            f"policy={spec}: its actors choose {chooses} values per UAV (control.motion={run.control.motion}, "
+            f"control.allocation={run.control.allocation}); this env takes {acts}"
         )
     return actor
 

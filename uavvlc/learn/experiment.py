@@ -23,19 +23,18 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import AdditiveGaussianModule
 
-from uavvlc.env import UavVlcEnv
 from uavvlc.learn import checkpoint
-from uavvlc.learn.config import RunConfig
+from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.evaluation import evaluate
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION
+from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
-from uavvlc.learn.transforms import AgentDone
+from uavvlc.learn.transforms import AgentDone, make_env
 from uavvlc.learn.update import NonFiniteLoss, Updater, build_loss, summarize
-from uavvlc.policies import HeuristicPolicy, RandomPolicy
 
 
 @dataclass
@@ -83,12 +82,14 @@ class Experiment:
     # -- setup ---------------------------------------------------------------------------------
     def _setup_task(self) -> None:
         run, hp = self.run, self.run.train
-        self.env = UavVlcEnv(run.scenario, batch_size=hp.num_envs, device=hp.device, seed=run.seed)
-        self.eval_env = UavVlcEnv(run.scenario, batch_size=hp.eval_envs, device=hp.device, seed=hp.eval_seed)
-        self.final_env = UavVlcEnv(run.scenario, batch_size=hp.final_eval_envs, device=hp.device, seed=hp.eval_seed)
+        # under partial control [D15] each env is wrapped by HeuristicControl (the agents' part only)
+        self.split = control_split(run.control, run.scenario)
+        self.env = make_env(run, hp.num_envs, seed=run.seed)
+        self.eval_env = make_env(run, hp.eval_envs, seed=hp.eval_seed)
+        self.final_env = make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
 
     def _setup_algorithm(self) -> None:
-        self.loss = build_loss(self.env, self.run.algo, self.run.train)
+        self.loss = build_loss(self.env, self.run.algo, self.run.train, self.split)
         self.updater = Updater(self.loss, self.run.algo, self.run.train)
 
     def _setup_exploration(self) -> None:
@@ -292,12 +293,9 @@ class Experiment:
         return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * done
 
     def _final_evaluations(self) -> dict:
-        """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references."""
+        """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references
+        (heuristic, ceiling [D17], random on the agents' part)."""
         if self.stopped_by:
             return {}
         env, seed = self.final_env, self.run.train.eval_seed
-        return {
-            "final": evaluate(self.loss.actor_network, env, seed),
-            "random": evaluate(RandomPolicy(env, seed=seed), env, seed),
-            "heuristic": evaluate(HeuristicPolicy(env), env, seed),
-        }
+        return {"final": evaluate(self.loss.actor_network, env, seed)} | reference_evaluations(env, seed)

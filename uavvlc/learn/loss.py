@@ -41,6 +41,7 @@ from torchrl.objectives import LossModule
 from torchrl.objectives.utils import ValueEstimators
 from torchrl.objectives.value import TD0Estimator
 
+from uavvlc.env.actions import ControlSplit
 from uavvlc.learn.config import AlgoConfig
 from uavvlc.learn.stacked import joint_input, per_agent_input, substituted_joint_input
 
@@ -63,6 +64,9 @@ class MultiAgentDDPGLoss(LossModule):
         global_reward: NestedKey = "global_reward"
         global_done: NestedKey = "done"
         global_terminated: NestedKey = "terminated"
+        # under partial control [D15]: the heuristic's whole action for the state (and under "next"
+        # for the next state), whose other part completes the agents' into the executed action
+        heuristic_action: NestedKey = ("agents", "heuristic_action")
 
     default_keys = _AcceptedKeys
     default_value_estimator = ValueEstimators.TD0
@@ -76,9 +80,12 @@ class MultiAgentDDPGLoss(LossModule):
         gamma: float,
         local_critic_twin: TensorDictModule | None = None,
         saturation_penalty: float = 0.0,
+        split: ControlSplit | None = None,
     ):
         super().__init__()
         self.algo = algo
+        # which part of the executed action the actors choose [D15]; None: all of it
+        self.split = None if split is None or split.full else split
         self.gamma = gamma
         self.saturation_penalty = float(saturation_penalty)
         self.actor_network = actor
@@ -105,10 +112,14 @@ class MultiAgentDDPGLoss(LossModule):
     def in_keys(self) -> list[NestedKey]:
         """What the loss reads of a transition (what a replay buffer needs to keep)."""
         keys = self.tensor_keys
+        now = [keys.observation, keys.action]
         nxt = [keys.observation, keys.reward, keys.done, keys.terminated]
         if self.has_global:
             nxt += [keys.global_reward, keys.global_done, keys.global_terminated]
-        return [keys.observation, keys.action, *(("next", key) for key in dict.fromkeys(nxt))]
+        if self.split is not None:
+            now.append(keys.heuristic_action)
+            nxt.append(keys.heuristic_action)
+        return [*now, *(("next", key) for key in dict.fromkeys(nxt))]
 
     def online_networks(self) -> dict[str, torch.nn.Module]:
         return dict(self.nets)
@@ -149,6 +160,15 @@ class MultiAgentDDPGLoss(LossModule):
         """Actions ``[F, n, A]`` of the (target) actors for observations ``[n, F, O]``."""
         return (self.target_nets if target else self.nets)["actor"].forward_member_first(obs).tanh()
 
+    def executed(self, batch: TensorDictBase, agents: torch.Tensor, nested: tuple = (), member_first=False):
+        """The executed action: the agents' part ``agents`` completed by the heuristic's action
+        stored at ``(*nested, heuristic_action)`` (``[n, F, A]``; ``member_first``: ``[F, n, A]``
+        as ``agents`` is). Under full control, ``agents`` itself."""
+        if self.split is None:
+            return agents
+        heuristic = batch.get((*nested, self.tensor_keys.heuristic_action))
+        return self.split.merge(heuristic.transpose(0, 1) if member_first else heuristic, agents)
+
     def local_value(
         self, obs, action_mf, target: bool = False, detach: bool = False, twin: bool = False
     ) -> torch.Tensor:
@@ -170,22 +190,23 @@ class MultiAgentDDPGLoss(LossModule):
         """TD(0) targets: ``local`` ``[n, F, 1]`` (DDPG) and ``global`` ``[n, 1]`` (TD3)."""
         keys = self.tensor_keys
         next_obs = batch.get(("next", keys.observation))
-        next_action = self.policy(next_obs, target=True)  # [F, n, A]
-        if self.has_local_twin:  # TD3's target for the per-agent twins
-            smoothed = self.smoothed(next_action)
+        next_action = self.policy(next_obs, target=True)  # [F, n, A] (the agents' part)
+        if self.has_local_twin:  # TD3's target for the per-agent twins (the noise on the agents' part)
+            smoothed = self.executed(batch, self.smoothed(next_action), ("next",), member_first=True)
             local_next = torch.minimum(
                 self.local_value(next_obs, smoothed, target=True),
                 self.local_value(next_obs, smoothed, target=True, twin=True),
             ).transpose(0, 1)  # [n, F, 1]
         else:
-            local_next = self.local_value(next_obs, next_action, target=True).transpose(0, 1)  # [n, F, 1]
+            executed = self.executed(batch, next_action, ("next",), member_first=True)
+            local_next = self.local_value(next_obs, executed, target=True).transpose(0, 1)  # [n, F, 1]
         targets = {
             "local": self._value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
         }
         if self.has_global:
-            next_action = next_action.transpose(0, 1)  # [n, F, A]
             # the noise is drawn batch-first, as the actions are stored
-            global_next = self.global_value(next_obs, self.smoothed(next_action), target=True).amin(0)  # [n, 1]
+            smoothed = self.executed(batch, self.smoothed(next_action.transpose(0, 1)), ("next",))  # [n, F, A]
+            global_next = self.global_value(next_obs, smoothed, target=True).amin(0)  # [n, 1]
             targets["global"] = self.global_value_estimator.value_estimate(batch, next_value=global_next)
         return targets
 
@@ -216,7 +237,7 @@ class MultiAgentDDPGLoss(LossModule):
         call per update, and only the logged updates need one.
         """
         keys = self.tensor_keys
-        obs, action = batch.get(keys.observation), batch.get(keys.action)
+        obs, action = batch.get(keys.observation), self.executed(batch, batch.get(keys.action))
         targets = self.critic_targets(batch)
         local_target = targets["local"].transpose(0, 1)
         local_pred = self.local_value(obs, action.transpose(0, 1))  # [F, n, 1]
@@ -235,9 +256,9 @@ class MultiAgentDDPGLoss(LossModule):
     def actor_objective(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
         """Per-agent values ``[F, n, 1]`` that agent f's actor ascends, by critic."""
         keys = self.tensor_keys
-        obs, batch_action = batch.get(keys.observation), batch.get(keys.action)
-        pre_tanh = self.nets["actor"].forward_member_first(obs)  # [F, n, A]
-        policy_action = pre_tanh.tanh()
+        obs, batch_action = batch.get(keys.observation), self.executed(batch, batch.get(keys.action))
+        pre_tanh = self.nets["actor"].forward_member_first(obs)  # [F, n, A] (the agents' part)
+        policy_action = self.executed(batch, pre_tanh.tanh(), member_first=True)  # [F, n, executed A]
         rows = None
         if self.algo.critic == "centralized" or self.has_global:
             # row f: the joint input with agent f's action from its policy, the others' from the batch

@@ -73,8 +73,13 @@ def make_actor(env, hidden: list[int], joint: bool, device=None) -> TensorDictSe
 
 
 def make_local_critic(env, hidden: list[int], kind: str, device=None) -> TensorDictModule:
-    """Per-UAV ``Q_f``: decentralized (o_f, a_f), centralized (o, a), or joint (one team Q)."""
-    n_agents, obs_dim, act_dim = _sizes(env)
+    """Per-UAV ``Q_f``: decentralized (o_f, a_f), centralized (o, a), or joint (one team Q).
+
+    The critics see the action as executed (``3 + 2M`` values per UAV), also under partial control
+    [D15], where the actors choose fewer.
+    """
+    n_agents, obs_dim, _ = _sizes(env)
+    act_dim = env.cfg.action_dim
     net = MultiAgentStackedMLP(
         obs_dim + act_dim,
         1,
@@ -88,9 +93,9 @@ def make_local_critic(env, hidden: list[int], kind: str, device=None) -> TensorD
 
 
 def make_global_critic(env, hidden: list[int], device=None) -> TensorDictModule:
-    """The twin ``Q_G1, Q_G2(o, a)``, independently initialized, in one stacked module."""
-    n_agents, obs_dim, act_dim = _sizes(env)
-    net = TwinJointValue(obs_dim + act_dim, n_agents, hidden, device=device or env.device)
+    """The twin ``Q_G1, Q_G2(o, a)``, independently initialized, in one stacked module (the executed action)."""
+    n_agents, obs_dim, _ = _sizes(env)
+    net = TwinJointValue(obs_dim + env.cfg.action_dim, n_agents, hidden, device=device or env.device)
     return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[GLOBAL_Q])
 
 

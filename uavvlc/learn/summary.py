@@ -16,7 +16,7 @@ def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
 
 
 def run_summary(rows: list[dict], evaluations: dict, checkpoint: Path, timing: dict, stopped: str | None) -> dict:
-    """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic`` (each an
+    """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic``, ``ceiling`` (each an
     :func:`uavvlc.learn.evaluation.evaluate` result, or None when the run stopped early)."""
     last = rows[-1] if rows else {}
     return {
@@ -28,6 +28,7 @@ def run_summary(rows: list[dict], evaluations: dict, checkpoint: Path, timing: d
         "final_eval": evaluations.get("final"),
         "random_policy_eval": evaluations.get("random"),
         "heuristic_policy_eval": evaluations.get("heuristic"),
+        "ceiling_policy_eval": evaluations.get("ceiling"),
         "stopped_by": stopped,
         "checkpoint": str(checkpoint),
         **timing,
@@ -51,9 +52,12 @@ def summary_line(summary: dict) -> str:
     for label, key in (
         ("learned", "final_eval"),
         ("heuristic", "heuristic_policy_eval"),
+        ("ceiling", "ceiling_policy_eval"),
         ("random", "random_policy_eval"),
     ):
-        result = summary[key]
+        result = summary.get(key)
+        if result is None:  # a summary written before the ceiling reference [D17]
+            continue
         parts.append(f"{label} {number(result['steady_reward'])} / {number(result['reward'])}")
     return (
         line

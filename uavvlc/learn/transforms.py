@@ -1,6 +1,7 @@
 """TorchRL transforms between the env and the learner.
 
-:class:`AgentDone` gives every agent the episode's end: the
+:class:`HeuristicControl` is partial control [D15] (the agents choose the motion or the
+allocation, the heuristic the rest). :class:`AgentDone` gives every agent the episode's end: the
 env has it at the root only, ``[B, 1]``, as ``VmasEnv`` has it (every UAV's episode ends
 together), so that TorchRL's own tools (its multi-agent scripts' ``DoneTransform``, ``RewardSum``,
 collectors' partial resets) meet the keys they expect. A per-agent value target
@@ -15,7 +16,13 @@ from collections.abc import Sequence
 
 from tensordict import TensorDictBase, unravel_key
 from tensordict.utils import NestedKey
-from torchrl.envs import Transform
+from torchrl.data import Bounded
+from torchrl.envs import EnvBase, Transform, TransformedEnv
+
+from uavvlc.env import UavVlcEnv
+from uavvlc.env.actions import ACTION_HIGH, ACTION_LOW
+from uavvlc.learn.config import control_split
+from uavvlc.policies import HeuristicPolicy
 
 
 class AgentDone(Transform):
@@ -50,3 +57,86 @@ class AgentDone(Transform):
             done = tensordict.get(("next", key))  # [..., 1]
             tensordict.set(("next", *self.agent_key(key)), done.unsqueeze(-2).expand(reward_shape))
         return tensordict
+
+
+#: the heuristic's whole action for the current state, carried as an observation under partial control
+HEURISTIC_ACTION = ("agents", "heuristic_action")
+ACTION = ("agents", "action")
+
+
+class HeuristicControl(Transform):
+    """[D15] Partial control: the agents choose one part of the action, the heuristic the other.
+
+    Over a ``UavVlcEnv`` (``TransformedEnv(env, HeuristicControl(env, split))``): the action spec
+    holds the agents' part only (``split.agent_dim`` values per UAV); after every reset and step
+    the heuristic's whole action for the new state is written under
+    ``("agents", "heuristic_action")`` (an observation, so it travels with the state to the next
+    step and into the replay buffer, its ``"next"`` copy too); before a step the executed action
+    ``split.merge(heuristic_action, agents' part)`` is what the env receives. The losses rebuild
+    the executed action from the same two entries, so the critics see the action as executed.
+    The env stays the physics; the heuristic is called through its public ``action``.
+    """
+
+    def __init__(self, env, split):
+        super().__init__()
+        if split.full:
+            raise ValueError("HeuristicControl: the agents choose the whole action (nothing for the heuristic)")
+        self.split = split
+        self.planner = HeuristicPolicy(env)
+
+    def transform_action_spec(self, action_spec):
+        action_spec = action_spec.clone()
+        leaf = action_spec[ACTION]
+        shape = (*leaf.shape[:-1], self.split.agent_dim)
+        action_spec[ACTION] = Bounded(ACTION_LOW, ACTION_HIGH, shape, dtype=leaf.dtype, device=leaf.device)
+        return action_spec
+
+    def transform_observation_spec(self, observation_spec):
+        leaf = self.parent.base_env.full_action_spec[ACTION] if self.parent is not None else None
+        if leaf is None:
+            raise RuntimeError("HeuristicControl: attach it to a TransformedEnv first")
+        observation_spec[HEURISTIC_ACTION] = Bounded(
+            ACTION_LOW, ACTION_HIGH, leaf.shape, dtype=leaf.dtype, device=leaf.device
+        )
+        return observation_spec
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return tensordict_reset.set(HEURISTIC_ACTION, self.planner.action(tensordict_reset))
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict.set(HEURISTIC_ACTION, self.planner.action(next_tensordict))
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        agents = tensordict.get(ACTION)
+        if agents.shape[-1] != self.split.agent_dim:
+            raise ValueError(
+                f"('agents', 'action') has {agents.shape[-1]} values per UAV; under control.motion="
+                f"{self.split.motion}, control.allocation={self.split.allocation} the agents choose "
+                f"{self.split.agent_dim}"
+            )
+        return tensordict.set(ACTION, self.split.merge(tensordict.get(HEURISTIC_ACTION), agents))
+
+
+class ControlledEnv(TransformedEnv):
+    """A ``UavVlcEnv`` under :class:`HeuristicControl`.
+
+    ``UavVlcEnv`` has a faster ``rand_action`` of its own, which TorchRL's ``TransformedEnv``
+    refuses once a transform changes the action spec; the random draws here (a collector's
+    ``init_random_frames``) come from the agents' action spec, TorchRL's ``EnvBase.rand_action``.
+    """
+
+    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        return EnvBase.rand_action(self, tensordict)
+
+
+def with_control(env, split):
+    """``env`` itself under full control; else ``env`` under :class:`HeuristicControl`."""
+    if split.full:
+        return env
+    return ControlledEnv(env, HeuristicControl(env, split))
+
+
+def make_env(run, batch_size: int, seed: int | None, device: str | None = None):
+    """The env a run's agents act in: its scenario, under its partial control [D15] if any."""
+    env = UavVlcEnv(run.scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
+    return with_control(env, control_split(run.control, run.scenario))

@@ -7,6 +7,7 @@ import math
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from uavvlc.env.actions import ControlSplit
 from uavvlc.learn.config import AlgoConfig, TrainConfig
 from uavvlc.learn.loss import MultiAgentDDPGLoss, SoftTargetUpdate
 from uavvlc.learn.models import make_actor, make_global_critic, make_local_critic
@@ -16,8 +17,12 @@ class NonFiniteLoss(RuntimeError):
     """A loss is NaN or infinite; raised before the optimizer step it would poison."""
 
 
-def build_loss(env, algo: AlgoConfig, hp: TrainConfig) -> MultiAgentDDPGLoss:
-    """The algorithm's actor and critics, wrapped in the one loss module."""
+def build_loss(env, algo: AlgoConfig, hp: TrainConfig, split: ControlSplit | None = None) -> MultiAgentDDPGLoss:
+    """The algorithm's actor and critics, wrapped in the one loss module.
+
+    ``env``: the env the actors act in (under partial control [D15] a
+    :class:`~uavvlc.learn.transforms.ControlledEnv`, whose action spec is the agents' part, and
+    ``split`` says which part that is)."""
     actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
     local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
     global_critic = make_global_critic(env, hp.global_critic_hidden) if algo.twin_global_critic else None
@@ -30,6 +35,7 @@ def build_loss(env, algo: AlgoConfig, hp: TrainConfig) -> MultiAgentDDPGLoss:
         gamma=hp.gamma,
         local_critic_twin=twin,
         saturation_penalty=hp.actor_saturation_penalty,
+        split=split,
     )
 
 

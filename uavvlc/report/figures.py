@@ -138,7 +138,7 @@ def figure_curves(
     variants: list[Variant], exp: Experiment | None, metrics, out: Path, stem: str, title: str, colour_by=None
 ):
     """Per metric the training curve (top) and the periodic evaluation's steady state (bottom),
-    with the heuristic and random references' evaluations as horizontal lines."""
+    with the heuristic, ceiling [D17] and random references' evaluations as horizontal lines."""
     plt = _pyplot()
     shown = [v for v in variants if v.ok_jobs]
     if not shown:
@@ -150,7 +150,7 @@ def figure_curves(
             _plot_curves(ax, shown, names, metric, colours, prefix)
             ax.set_title(label, fontsize=8)
             if metric == "reward":
-                for ref, style in (("heuristic", "--"), ("random", ":")):
+                for ref, style in (("heuristic", "--"), ("ceiling", "-."), ("random", ":")):
                     est = _single_reference(variants, ref, kind)
                     if est is not None and est.n:
                         ax.axhline(est.mean, color="k", ls=style, lw=1, label=f"{ref} policy (eval)")

@@ -90,8 +90,11 @@ DEFINITIONS = f"""\
   seeded from `train.eval_seed`). *Steady-state eval* (primary): per scenario the mean over the
   episode's last 10% of frames (where trajectory design shows), averaged over the scenarios;
   *episode-mean eval*: the same over the whole episode. The references are `summary.json`'s
-  `heuristic_policy_eval` and `random_policy_eval` on the same scenarios, shown in the evaluation
-  tables. A reference absent from every summary is "missing".
+  `heuristic_policy_eval`, `ceiling_policy_eval` ([D17]: every UAV climbs to z_max over the disk's
+  centre with the heuristic's allocation, no trajectory design; a learned policy below it has
+  learned no trajectory) and `random_policy_eval` (random on the agents' part only under partial
+  control [D15]) on the same scenarios, shown in the evaluation tables. A reference absent from
+  every summary is "missing".
 - **Across seeds.** For the n ok runs of a variant: the mean x̄, the sample standard deviation s
   (n-1 in the denominator) and the {LEVEL:.0%} interval x̄ ± t(0.975, n-1)·s/sqrt(n) (Student t),
   printed as `x̄ ± half-width`. n = 1: the interval is undefined and said so. No ok run:

@@ -46,7 +46,8 @@ METRIC_LABEL = {
 }
 
 
-REFERENCES = {"heuristic": "heuristic_policy_eval", "random": "random_policy_eval"}
+# the reference policies of every run's summary: the heuristic, the ceiling [D17] and random
+REFERENCES = {"heuristic": "heuristic_policy_eval", "ceiling": "ceiling_policy_eval", "random": "random_policy_eval"}
 # where a run's numbers come from, primary first: the [D14] evaluation's steady state (the mean
 # over the episode's last 10% of frames), its episode mean, and training's final window
 SOURCES = {
@@ -438,7 +439,8 @@ def _sort_key(exp: Experiment, variant: Variant):
 
 
 def reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
-    """Ok jobs grouped by the setting their references ran in (scenario and held-out seeds)."""
+    """Ok jobs grouped by the setting their references ran in (scenario, held-out seeds, and the
+    partial control [D15] the random reference draws under)."""
     groups: dict[str, list[Job]] = {}
     for variant in variants:
         for job in variant.ok_jobs:
@@ -446,6 +448,7 @@ def reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
             setting = {
                 "scenario": cfg.get("scenario"),
                 "eval": [lookup(cfg, f"train.{k}") for k in ("eval_seed", "final_eval_envs")],
+                "control": cfg.get("control") or {"motion": "agents", "allocation": "agents"},
             }
             groups.setdefault(json.dumps(setting, sort_keys=True, default=str), []).append(job)
     return groups

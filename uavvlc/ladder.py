@@ -1,0 +1,173 @@
+"""The learning ladder [D16]: ``python -m uavvlc.ladder [rungs=L1,L2] [seeds=3] [training overrides ...]``.
+
+Trains one configuration (any ``python -m uavvlc.train`` override: ``algo=``, ``train=``,
+``control.motion=``, ``hydra/launcher=slurm``, ...) on the chosen rungs (``conf/scenario/L*.yaml``)
+and seeds, then writes ``ladder.md`` and ``ladder.csv`` into the sweep folder
+(:mod:`uavvlc.report.ladder`): per rung and seed the learned policy beside the ceiling, the
+heuristic at its best coverage margin on that rung and random, and the closures from the ceiling
+and from random, with 95% intervals over seeds. The ladder's own keys are ``conf/ladder.yaml``'s.
+
+The training is one Hydra multirun (``python -m uavvlc.train -m +experiment=ladder scenario=...
+seed=...``), so its launchers (joblib here, SLURM on a cluster) run the jobs; every rung's config
+is composed and checked first, and the heuristic's margin scan is computed once per rung and
+evaluation setting and cached (``cache_dir``), on the scenario and held-out scenarios the jobs run.
+``report=DIR`` rewrites the tables of a ladder sweep from what is there (for example after SLURM
+jobs finished, or a part was rerun).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from uavvlc.config import ConfigError
+from uavvlc.learn.config import CONF_DIR, RunConfig, register_configs
+from uavvlc.learn.references import heuristic_margin_scan
+from uavvlc.learn.run_config import to_run_config
+from uavvlc.report.ladder import rung_of, write_tables
+from uavvlc.report.sweep import find_job_folders, load_job
+
+LADDER_CONFIG = CONF_DIR / "ladder.yaml"
+
+
+def parse(argv: list[str]) -> tuple[dict, list[str]]:
+    """The ladder's own ``key=value`` items (``conf/ladder.yaml``'s keys) and the training overrides."""
+    cfg = OmegaConf.to_container(OmegaConf.load(LADDER_CONFIG))
+    overrides = []
+    for item in argv:
+        key, sep, value = item.partition("=")
+        if sep and key in cfg:
+            cfg[key] = OmegaConf.to_container(OmegaConf.from_dotlist([f"v={value}"]))["v"]
+        else:
+            overrides.append(item)
+    cfg["rungs"] = [cfg["rungs"]] if isinstance(cfg["rungs"], str) else list(cfg["rungs"])
+    return check(cfg, overrides), overrides
+
+
+def rung_names() -> list[str]:
+    return sorted(p.stem for p in (CONF_DIR / "scenario").glob("L*.yaml"))
+
+
+def check(cfg: dict, overrides: list[str]) -> dict:
+    problems = []
+    unknown = [r for r in cfg["rungs"] if r not in rung_names()]
+    if unknown or not cfg["rungs"]:
+        problems.append(f"rungs={cfg['rungs']}: allowed a non-empty list of {rung_names()}")
+    for key in ("seeds", "first_seed"):
+        low = 1 if key == "seeds" else 0
+        if not isinstance(cfg[key], int) or isinstance(cfg[key], bool) or cfg[key] < low:
+            problems.append(f"{key}={cfg[key]!r}: allowed an integer >= {low}")
+    if not (isinstance(cfg["sound_closure"], int | float) and 0 < cfg["sound_closure"] <= 1):
+        problems.append(f"sound_closure={cfg['sound_closure']!r}: allowed a number in (0, 1]")
+    fixed = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment")]
+    if fixed:
+        problems.append(f"{fixed}: the ladder sets scenario=, seed= and experiment= itself (use rungs=, seeds=)")
+    if problems:
+        raise ConfigError("invalid ladder arguments:\n  " + "\n  ".join(problems))
+    return cfg
+
+
+def compose_runs(rungs: list[str], overrides: list[str]) -> dict[str, RunConfig]:
+    """Each rung's run config as the sweep will compose it, checked before any work starts."""
+    from hydra import compose, initialize_config_dir
+
+    register_configs()
+    run_overrides = [o for o in overrides if not o.lstrip("+~").startswith("hydra")]
+    runs = {}
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        for rung in rungs:
+            try:
+                cfg = compose("config", overrides=["+experiment=ladder", f"scenario={rung}", *run_overrides])
+            except Exception as err:  # Hydra's message names the override
+                raise ConfigError(f"ladder: {err}") from None
+            runs[rung] = to_run_config(cfg)
+    return runs
+
+
+def margin_scan(run: RunConfig, margins: list[float], cache_dir: Path) -> dict[float, dict]:
+    """The heuristic's margin scan on the run's scenario and held-out scenarios, from the cache if there."""
+    hp = run.train
+    key = {"scenario": run.scenario.to_dict(), "margins": margins, "seed": hp.eval_seed, "envs": hp.final_eval_envs}
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    path = cache_dir / f"margin_scan_{digest}.json"
+    if path.is_file():
+        return {float(m): block for m, block in json.loads(path.read_text())["scan"].items()}
+    scan = heuristic_margin_scan(run.scenario, margins, hp.eval_seed, hp.final_eval_envs, device=hp.device)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps({"key": key, "scan": {str(m): block for m, block in scan.items()}}, indent=1))
+    tmp.replace(path)
+    return scan
+
+
+def sweep_dir(overrides: list[str]) -> tuple[Path, list[str]]:
+    """The sweep folder (``hydra.sweep.dir=`` if given), and the overrides that set it."""
+    given = [o for o in overrides if o.startswith("hydra.sweep.dir=")]
+    if given:
+        return Path(given[-1].split("=", 1)[1]), overrides
+    folder = Path("multirun") / "ladder" / time.strftime("%Y-%m-%d_%H-%M-%S")
+    return folder, [*overrides, f"hydra.sweep.dir={folder}"]
+
+
+def launch(cfg: dict, overrides: list[str]) -> int:
+    """The multirun over rungs and seeds; its exit status (1 when a job failed)."""
+    seeds = ",".join(str(cfg["first_seed"] + i) for i in range(cfg["seeds"]))
+    command = [sys.executable, "-m", "uavvlc.train", "-m", "+experiment=ladder"]
+    command += [f"scenario={','.join(cfg['rungs'])}", f"seed={seeds}", *overrides]
+    print("+", shlex.join(command[1:]), flush=True)
+    return subprocess.run(command, check=False).returncode
+
+
+def job_scans(folder: Path, margins: list[float], cache_dir: Path) -> dict[str, dict[float, dict]]:
+    """Each rung's margin scan, on the scenario and held-out scenarios its jobs ran (their config.yaml)."""
+    scans: dict[str, dict[float, dict]] = {}
+    for job in (load_job(path) for path in find_job_folders(folder)):
+        rung = rung_of(job)
+        if rung is None or rung in scans or not isinstance(job.config, dict):
+            continue
+        try:
+            run = to_run_config(job.config)
+        except ConfigError as err:
+            print(f"{job.path}: config.yaml not readable as a run config ({err}); left out")
+            continue
+        scans[rung] = margin_scan(run, margins, cache_dir)
+    return scans
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = shlex.join(["python", "-m", "uavvlc.ladder", *argv])
+    try:
+        cfg, overrides = parse(argv)
+        if not cfg["report"]:  # every rung composed and checked, its scan cached, before any training
+            for run in compose_runs(cfg["rungs"], overrides).values():
+                margin_scan(run, cfg["heuristic_margins"], Path(cfg["cache_dir"]))
+    except ConfigError as err:
+        raise SystemExit(str(err)) from None
+    status = 0
+    if cfg["report"]:
+        folder = Path(cfg["report"])
+        if not folder.is_dir():
+            raise SystemExit(f"report={folder}: no such ladder sweep folder")
+    else:
+        folder, overrides = sweep_dir(overrides)
+        status = launch(cfg, overrides)
+        if not folder.is_dir():
+            raise SystemExit(f"the ladder's sweep wrote nothing into {folder} (exit status {status})")
+    scans = job_scans(folder, cfg["heuristic_margins"], Path(cfg["cache_dir"]))
+    rows = write_tables(folder, scans, command, cfg["sound_closure"])
+    print((folder / "ladder.md").read_text())
+    print(f"written: {folder / 'ladder.md'}, {folder / 'ladder.csv'} ({len(rows)} runs)")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

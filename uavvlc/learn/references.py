@@ -1,0 +1,40 @@
+"""The reference policies a learned one is judged beside ([D14], [D16], [D17]), evaluated as it is.
+
+- :func:`reference_evaluations`: the heuristic, the ceiling and random on the held-out scenarios
+  of a run (the heuristic and the ceiling on the plain env: they decide the whole action; random on
+  the agents' part only under partial control [D15]).
+- :func:`heuristic_margin_scan`: the heuristic over its coverage margins on one scenario, the scan
+  that picks a ladder rung's bar [D16].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from uavvlc.env import UavVlcEnv
+from uavvlc.learn.evaluation import evaluate
+from uavvlc.policies import REFERENCE_POLICIES, HeuristicPolicy, RandomPolicy
+
+
+def reference_evaluations(env, seed: int) -> dict[str, dict[str, float]]:
+    """``{heuristic, ceiling, random}`` evaluations on ``env``'s scenarios from ``seed``.
+
+    ``env`` is the env the learned policy acts in: a plain ``UavVlcEnv``, or one under
+    :class:`~uavvlc.learn.transforms.HeuristicControl` (then ``env.base_env`` is the plain one).
+    """
+    plain = getattr(env, "base_env", env)
+    out = {}
+    for name, policy_class in REFERENCE_POLICIES.items():
+        if policy_class is RandomPolicy:
+            out[name] = evaluate(RandomPolicy(env, seed=seed), env, seed)
+        else:
+            out[name] = evaluate(policy_class(plain), plain, seed)
+    return out
+
+
+def heuristic_margin_scan(
+    scenario, margins: Sequence[float], seed: int, envs: int, device: str = "cpu"
+) -> dict[float, dict[str, float]]:
+    """The heuristic's evaluation at each coverage margin (m) on ``envs`` held-out scenarios from ``seed``."""
+    env = UavVlcEnv(scenario, batch_size=envs, device=device, seed=seed)
+    return {float(m): evaluate(HeuristicPolicy(env, coverage_margin=float(m)), env, seed) for m in margins}
