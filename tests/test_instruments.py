@@ -332,11 +332,22 @@ def test_ladder_command_trains_the_rungs_and_writes_its_tables(tmp_path, monkeyp
     assert ladder.main([f"report={sweep}", f"cache_dir={tmp_path / 'cache'}"]) == 0
 
 
+def test_ladder_reads_its_own_keys_and_passes_the_rest_to_training():
+    from uavvlc import ladder
+
+    for spelling in ("rungs=L1,L3", "rungs=[L1,L3]"):
+        cfg, overrides = ladder.parse([spelling, "seeds=4", "train=quick", "algo.policy_delay=1"])
+        assert cfg["rungs"] == ["L1", "L3"] and cfg["seeds"] == 4
+        assert overrides == ["train=quick", "algo.policy_delay=1"]
+    assert ladder.parse([])[0]["rungs"] == ["L1", "L2", "L3", "L4", "L5", "L6"]
+
+
 def test_ladder_refuses_bad_arguments_before_any_work(tmp_path):
     from uavvlc import ladder
 
     for argv, match in (
         (["rungs=L9"], "rungs="),
+        (["rungs=L1,L7"], "rungs="),
         (["seeds=0"], "seeds=0"),
         (["seed=3"], "the ladder sets"),
         (["train.gamma=7"], "train.gamma"),

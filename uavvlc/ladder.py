@@ -48,7 +48,9 @@ def parse(argv: list[str]) -> tuple[dict, list[str]]:
             cfg[key] = OmegaConf.to_container(OmegaConf.from_dotlist([f"v={value}"]))["v"]
         else:
             overrides.append(item)
-    cfg["rungs"] = [cfg["rungs"]] if isinstance(cfg["rungs"], str) else list(cfg["rungs"])
+    if isinstance(cfg["rungs"], str):  # rungs=L1,L2 (Hydra's sweep spelling) or rungs=L1
+        cfg["rungs"] = [name.strip() for name in cfg["rungs"].split(",") if name.strip()]
+    cfg["rungs"] = [str(name) for name in cfg["rungs"]]
     return check(cfg, overrides), overrides
 
 
