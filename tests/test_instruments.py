@@ -19,8 +19,9 @@ from uavvlc.learn.config import (
     load_group_option,
     register_configs,
 )
+from uavvlc.learn.envs import with_control
 from uavvlc.learn.references import reference_evaluations
-from uavvlc.learn.transforms import HEURISTIC_ACTION, AgentDone, with_control
+from uavvlc.learn.transforms import HEURISTIC_ACTION, AgentDone
 from uavvlc.learn.update import build_loss
 from uavvlc.policies import CeilingPolicy, HeuristicPolicy, RandomPolicy, make_policy
 from uavvlc.report import ladder as ladder_report
@@ -120,7 +121,7 @@ def test_random_reference_is_random_on_the_agents_part_only_and_references_see_t
     split = ControlSplit(3, "agents", "heuristic")
     env = with_control(make_env(2, num_uavs=2, num_users=3, frames_per_episode=1), split)
     assert RandomPolicy(env).shape[-1] == 3
-    refs = reference_evaluations(env, seed=7)
+    refs = reference_evaluations(env, split, seed=7)
     plain = env.base_env
     from uavvlc.learn.evaluation import evaluate
 
@@ -298,7 +299,7 @@ def test_partial_control_trains_and_evaluates_for_every_algorithm(tmp_path, algo
     assert {"final_eval", "heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval"} <= set(summary)
     # the checkpoint's actor chooses the agents' part, evaluated under the same control
     from uavvlc.learn.checkpoint import load_policy
-    from uavvlc.learn.transforms import make_env as run_env
+    from uavvlc.learn.envs import make_env as run_env
 
     actor, run = load_policy(tmp_path / "checkpoints" / "final.pt")
     env = run_env(run, 2, seed=run.train.eval_seed)

@@ -23,8 +23,8 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.config import CONF_DIR, ControlConfig, control_split, register_configs
+from uavvlc.learn.envs import with_control
 from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
-from uavvlc.learn.transforms import with_control
 from uavvlc.policies import CHECKPOINT_PREFIX
 
 
@@ -78,7 +78,7 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
         _, run = load_checkpoint_policy(spec, device=cfg.device)
         if set_control:
             raise ConfigError(f"{set_control}: a checkpoint is evaluated under its own control ({run.control})")
-        scenario, control = scenario_for(cfg, run.scenario, overrides), run.control
+        scenario, control, design = scenario_for(cfg, run.scenario, overrides), run.control, run.design
         source = "checkpoint"
     else:
         if set_control and spec != "random":
@@ -86,10 +86,10 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
                 f"{set_control}: control.* applies to policy=random (and checkpoints' own); "
                 f"policy={spec} decides the whole action"
             )
-        scenario = ScenarioConfig.from_node(cfg.scenario)
+        scenario, design = ScenarioConfig.from_node(cfg.scenario), None  # a reference: the plain action
         source = "config"
     env = UavVlcEnv(scenario, batch_size=cfg.envs, device=cfg.device, seed=cfg.seed)
-    env = with_control(env, control_split(control, scenario))
+    env = with_control(env, control_split(control, scenario), design)
     metrics = evaluate(make_policy(spec, env, seed=cfg.seed), env, cfg.seed)
     result = {
         "policy": spec,

@@ -151,8 +151,13 @@ class HeuristicPolicy:
 
         The velocity the frame should end at, through the env's inverse map ``velocity_command``.
         """
+        return self.fly_to(self.cluster_targets(uav_position, user_position), uav_position, uav_velocity)
+
+    def fly_to(self, target: torch.Tensor, uav_position: torch.Tensor, uav_velocity: torch.Tensor) -> torch.Tensor:
+        """``u_acc`` ``[B, F, 3]`` that flies each UAV to ``target`` ``[B, F, 3]`` and stops there:
+        time-optimal with braking in time (the heuristic's controller, also the waypoint design's)."""
         cfg = self.cfg
-        error = self.cluster_targets(uav_position, user_position) - uav_position
+        error = target - uav_position
         T = self.frame_duration
         v_max = cfg.max_velocity_axis
         if cfg.motion == "constant_velocity":  # the velocity that covers the error in one frame

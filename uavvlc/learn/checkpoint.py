@@ -83,8 +83,8 @@ def load_buffer_state(buffer, state: dict[str, Any]) -> None:
 def load_policy_and_loss(path: str | Path, device: str = "cpu"):
     """The trained loss module of a checkpoint (actor and critics), with its run config."""
     from uavvlc.learn.config import control_split
+    from uavvlc.learn.envs import make_env
     from uavvlc.learn.run_config import to_run_config
-    from uavvlc.learn.transforms import make_env
     from uavvlc.learn.update import build_loss
 
     saved = load(path)

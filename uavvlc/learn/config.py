@@ -106,6 +106,30 @@ class ControlConfig:
     allocation: str = "agents"  # the slot-level u_assoc and u_pow
 
 
+WAYPOINTS = ("none", "uav", "users")
+
+
+@dataclass
+class DesignConfig:
+    """Learning designs beyond the paper's flat one (SPEC 8b), each an option over every algorithm;
+    the defaults are the paper's design (docs/training.md, "Designs")."""
+
+    # the motion action as a hover target flown by the heuristic's controller: "uav" (an offset
+    # from the UAV, waypoint_range m per unit on every axis) or "users" (an offset from the UAV's
+    # cluster of users, the heuristic's, waypoint_range m per unit, and an altitude in [z_min, z_max])
+    waypoint: str = "none"
+    waypoint_range: float = 25.0  # m per unit of the waypoint command
+    # each user's offset from the UAV and how far outside its cone it is, appended to the observation
+    relative_features: bool = False
+    # DDPGfD / TD3+BC: this many decisions of the heuristic (summed over the scenarios), in the
+    # agents' action space, collected before training: executed with Gaussian noise
+    # (demonstration_noise) into the replay, and their clean actions in a replay of their own for a
+    # behaviour-cloning term bc_weight * mean ||pi(o) - a_demo||^2 in the actor loss
+    demonstrations: int = 0
+    demonstration_noise: float = 0.3
+    bc_weight: float = 0.0
+
+
 @dataclass
 class RunConfig:
     scenario: ScenarioConfig = MISSING
@@ -113,6 +137,7 @@ class RunConfig:
     train: TrainConfig = MISSING
     logger: LoggerConfig = MISSING
     control: ControlConfig = field(default_factory=ControlConfig)
+    design: DesignConfig = field(default_factory=DesignConfig)
     seed: int = 0
     experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
     resume: str | None = None  # a checkpoint file to continue from
@@ -170,7 +195,14 @@ def control_split(control: ControlConfig, scenario: ScenarioConfig) -> ControlSp
 def validate_run(run: RunConfig) -> RunConfig:
     """Raise one ConfigError naming every bad key and its allowed values."""
     problems = non_finite_problems(run.algo, "algo.") + non_finite_problems(run.train, "train.")
-    rules = (*_algo_rules(run.algo), *_train_rules(run.train), *_logger_rules(run.logger), *_control_rules(run.control))
+    problems += non_finite_problems(run.design, "design.")
+    rules = (
+        *_algo_rules(run.algo),
+        *_train_rules(run.train),
+        *_logger_rules(run.logger),
+        *_control_rules(run.control),
+        *_design_rules(run.design, run.control),
+    )
     for key, ok, allowed in rules:
         if not ok and not any(p.startswith(f"{key}=") for p in problems):
             section, name = key.split(".", 1)
@@ -227,6 +259,26 @@ def _control_rules(control: ControlConfig) -> list[tuple[str, bool, str]]:
         ("control.motion", control.motion in CONTROLLERS, f"one of {list(CONTROLLERS)}"),
         ("control.allocation", control.allocation in CONTROLLERS, f"one of {list(CONTROLLERS)}"),
         ("control.allocation", not both, "'agents' when control.motion='heuristic' (the agents must choose a part)"),
+    ]
+
+
+def _design_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[str, bool, str]]:
+    return [
+        ("design.waypoint", design.waypoint in WAYPOINTS, f"one of {list(WAYPOINTS)}"),
+        (
+            "design.waypoint",
+            design.waypoint == "none" or control.motion == "agents",
+            "'none' when control.motion='heuristic' (the waypoint is the agents' motion)",
+        ),
+        ("design.waypoint_range", design.waypoint_range > 0, "a number > 0 (m)"),
+        ("design.demonstrations", design.demonstrations >= 0, "an integer >= 0 (0: none)"),
+        ("design.demonstration_noise", design.demonstration_noise >= 0, "a number >= 0"),
+        ("design.bc_weight", design.bc_weight >= 0, "a number >= 0 (0: no behaviour cloning)"),
+        (
+            "design.bc_weight",
+            design.bc_weight == 0 or design.demonstrations > 0,
+            "0 unless design.demonstrations > 0 (the term clones the demonstrations)",
+        ),
     ]
 
 

@@ -23,9 +23,11 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import AdditiveGaussianModule
 
-from uavvlc.learn import checkpoint
+from uavvlc.learn import checkpoint, demonstrations
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
+from uavvlc.learn.demonstrations import Demonstrator
+from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import evaluate
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
@@ -33,7 +35,7 @@ from uavvlc.learn.models import ACTION
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
-from uavvlc.learn.transforms import AgentDone, make_env
+from uavvlc.learn.transforms import AgentDone
 from uavvlc.learn.update import NonFiniteLoss, Updater, build_loss, summarize
 
 
@@ -89,8 +91,14 @@ class Experiment:
         self.final_env = make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
 
     def _setup_algorithm(self) -> None:
-        self.loss = build_loss(self.env, self.run.algo, self.run.train, self.split)
-        self.updater = Updater(self.loss, self.run.algo, self.run.train)
+        design = self.run.design
+        self.loss = build_loss(self.env, self.run.algo, self.run.train, self.split, bc_weight=design.bc_weight)
+        # the behaviour-cloning term's replay of demonstrations (filled by fit, or by a resume)
+        self.demonstrations = None
+        if design.demonstrations and design.bc_weight:
+            storage = LazyTensorStorage(max(1, design.demonstrations), device=self.env.device)
+            self.demonstrations = TensorDictReplayBuffer(storage=storage)
+        self.updater = Updater(self.loss, self.run.algo, self.run.train, self.demonstrations)
 
     def _setup_exploration(self) -> None:
         hp = self.run.train
@@ -125,6 +133,7 @@ class Experiment:
             "loss": self.loss.state_dict(),
             "updater": self.updater.state_dict(),
             "buffer": checkpoint.buffer_state(self.buffer),
+            "demonstrations": None if self.demonstrations is None else checkpoint.buffer_state(self.demonstrations),
             "noise": self.noise.state_dict(),
             "progress": asdict(self.progress),
             "rows": self.table.rows,
@@ -143,6 +152,8 @@ class Experiment:
         except (RuntimeError, KeyError, ValueError) as err:
             raise checkpoint.CheckpointError(f"the checkpoint's networks do not fit this run's: {err}") from None
         checkpoint.load_buffer_state(self.buffer, state["buffer"])
+        if self.demonstrations is not None:
+            checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
         self.noise.load_state_dict(state["noise"])
         self.run_files = dict(state.get("run_files") or {})
         self.progress = Progress(**state["progress"])
@@ -176,6 +187,8 @@ class Experiment:
     # -- the loop ------------------------------------------------------------------------------
     def fit(self) -> dict:
         """Train to ``train.total_decisions``; returns the summary (also written as summary.json)."""
+        if self.resume_state is None:
+            self._collect_demonstrations()
         self._setup_collector()
         self._resume_streams()
         remaining = self.total_frames - self.progress.frame
@@ -200,6 +213,22 @@ class Experiment:
         summary = run_summary(self.table.rows, self._final_evaluations(), final, timing, self.stopped_by)
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary
+
+    def _collect_demonstrations(self) -> None:
+        """The heuristic's demonstrations into the replay (noisy) and their own buffer (clean)."""
+        design = self.run.design
+        if not design.demonstrations:
+            return
+        demonstrator = Demonstrator(self.env, self.split, design)
+        data = demonstrations.collect(self.env, demonstrator, design.demonstrations, design.demonstration_noise)
+        self.buffer.extend(data.select(*self.loss.in_keys))
+        if self.demonstrations is not None:
+            self.demonstrations.extend(data.select(*self.demonstrations_keys))
+
+    @property
+    def demonstrations_keys(self) -> tuple:
+        keys = self.loss.tensor_keys
+        return (keys.observation, keys.demonstration_action)
 
     def _resume_streams(self) -> None:
         """After a resume: the metric rows, the collector's carried step and the random streams."""
@@ -298,4 +327,4 @@ class Experiment:
         if self.stopped_by:
             return {}
         env, seed = self.final_env, self.run.train.eval_seed
-        return {"final": evaluate(self.loss.actor_network, env, seed)} | reference_evaluations(env, seed)
+        return {"final": evaluate(self.loss.actor_network, env, seed)} | reference_evaluations(env, self.split, seed)

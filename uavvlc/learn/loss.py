@@ -67,6 +67,8 @@ class MultiAgentDDPGLoss(LossModule):
         # under partial control [D15]: the heuristic's whole action for the state (and under "next"
         # for the next state), whose other part completes the agents' into the executed action
         heuristic_action: NestedKey = ("agents", "heuristic_action")
+        # in a demonstration replay: the demonstrator's clean action in the agents' action space
+        demonstration_action: NestedKey = ("agents", "demonstration_action")
 
     default_keys = _AcceptedKeys
     default_value_estimator = ValueEstimators.TD0
@@ -81,9 +83,11 @@ class MultiAgentDDPGLoss(LossModule):
         local_critic_twin: TensorDictModule | None = None,
         saturation_penalty: float = 0.0,
         split: ControlSplit | None = None,
+        bc_weight: float = 0.0,
     ):
         super().__init__()
         self.algo = algo
+        self.bc_weight = float(bc_weight)
         # which part of the executed action the actors choose [D15]; None: all of it
         self.split = None if split is None or split.full else split
         self.gamma = gamma
@@ -273,11 +277,23 @@ class MultiAgentDDPGLoss(LossModule):
             terms["saturation"] = -self.saturation_penalty * pre_tanh.pow(2).mean(-1, keepdim=True)
         return terms
 
-    def actor_loss(self, batch: TensorDictBase) -> TensorDict:
-        """``loss_actor``, and the critics' values at the policy's actions (detached, unreduced)."""
+    def actor_loss(self, batch: TensorDictBase, demonstrations: TensorDictBase | None = None) -> TensorDict:
+        """``loss_actor``, and the critics' values at the policy's actions (detached, unreduced).
+
+        With ``demonstrations`` (observations and the demonstrator's actions, ``bc_weight > 0``):
+        plus ``bc_weight * loss_bc``, ``loss_bc = mean_(n, f) ||pi_f(o) - a_demo||^2`` (DDPGfD,
+        TD3+BC), reported as ``loss_bc``.
+        """
         terms = self.actor_objective(batch)
-        out = {"loss_actor": -sum(terms.values()).mean()}
-        out |= {f"actor_{name}_q": value.detach() for name, value in terms.items()}
+        loss = -sum(terms.values()).mean()
+        out = {f"actor_{name}_q": value.detach() for name, value in terms.items()}
+        if demonstrations is not None and self.bc_weight:
+            cloned = self.policy(demonstrations.get(self.tensor_keys.observation))  # [F, n, A]
+            target = demonstrations.get(self.tensor_keys.demonstration_action).transpose(0, 1)
+            bc = (cloned - target).pow(2).sum(-1).mean()
+            loss = loss + self.bc_weight * bc
+            out["loss_bc"] = bc.detach()
+        out["loss_actor"] = loss
         return TensorDict(out, batch_size=[])
 
     def forward(self, batch: TensorDictBase) -> TensorDict:

@@ -2,7 +2,7 @@
 
 - :func:`reference_evaluations`: the heuristic, the ceiling and random on the held-out scenarios
   of a run (the heuristic and the ceiling on the plain env: they decide the whole action; random on
-  the agents' part only under partial control [D15]).
+  the agents' part of the plain action only under partial control [D15]).
 - :func:`heuristic_margin_scan`: the heuristic over its coverage margins on one scenario, the scan
   that picks a ladder rung's bar [D16].
 """
@@ -12,21 +12,25 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from uavvlc.env import UavVlcEnv
+from uavvlc.learn.envs import with_control
 from uavvlc.learn.evaluation import evaluate
 from uavvlc.policies import REFERENCE_POLICIES, HeuristicPolicy, RandomPolicy
 
 
-def reference_evaluations(env, seed: int) -> dict[str, dict[str, float]]:
+def reference_evaluations(env, split, seed: int) -> dict[str, dict[str, float]]:
     """``{heuristic, ceiling, random}`` evaluations on ``env``'s scenarios from ``seed``.
 
-    ``env`` is the env the learned policy acts in: a plain ``UavVlcEnv``, or one under
-    :class:`~uavvlc.learn.transforms.HeuristicControl` (then ``env.base_env`` is the plain one).
+    ``env`` is the env the learned policy acts in (a plain ``UavVlcEnv`` or one under transforms:
+    then ``env.base_env`` is the plain one). The heuristic and the ceiling decide the whole action on
+    the plain env; random draws the agents' part of the plain action under the partial control
+    ``split`` [D15] (raw commands, whatever design the agents' action has).
     """
     plain = getattr(env, "base_env", env)
     out = {}
     for name, policy_class in REFERENCE_POLICIES.items():
         if policy_class is RandomPolicy:
-            out[name] = evaluate(RandomPolicy(env, seed=seed), env, seed)
+            random_env = with_control(plain, split)
+            out[name] = evaluate(RandomPolicy(random_env, seed=seed), random_env, seed)
         else:
             out[name] = evaluate(policy_class(plain), plain, seed)
     return out

@@ -1,4 +1,4 @@
-"""TorchRL transforms between the env and the learner.
+"""TorchRL transforms between the env and the learner (the designs' are in :mod:`uavvlc.learn.designs`).
 
 :class:`HeuristicControl` is partial control [D15] (the agents choose the motion or the
 allocation, the heuristic the rest). :class:`AgentDone` gives every agent the episode's end: the
@@ -17,12 +17,10 @@ from collections.abc import Sequence
 from tensordict import TensorDictBase, unravel_key
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded
-from torchrl.envs import EnvBase, Transform, TransformedEnv
+from torchrl.envs import Transform
 
-from uavvlc.env import UavVlcEnv
 from uavvlc.env.actions import ACTION_HIGH, ACTION_LOW
-from uavvlc.learn.config import control_split
-from uavvlc.policies import HeuristicPolicy
+from uavvlc.policies import ACTION, HeuristicPolicy
 
 
 class AgentDone(Transform):
@@ -61,7 +59,6 @@ class AgentDone(Transform):
 
 #: the heuristic's whole action for the current state, carried as an observation under partial control
 HEURISTIC_ACTION = ("agents", "heuristic_action")
-ACTION = ("agents", "action")
 
 
 class HeuristicControl(Transform):
@@ -83,6 +80,7 @@ class HeuristicControl(Transform):
             raise ValueError("HeuristicControl: the agents choose the whole action (nothing for the heuristic)")
         self.split = split
         self.planner = HeuristicPolicy(env)
+        self.executed_spec = env.full_action_spec[ACTION].clone()  # the env's whole action
 
     def transform_action_spec(self, action_spec):
         action_spec = action_spec.clone()
@@ -92,12 +90,7 @@ class HeuristicControl(Transform):
         return action_spec
 
     def transform_observation_spec(self, observation_spec):
-        leaf = self.parent.base_env.full_action_spec[ACTION] if self.parent is not None else None
-        if leaf is None:
-            raise RuntimeError("HeuristicControl: attach it to a TransformedEnv first")
-        observation_spec[HEURISTIC_ACTION] = Bounded(
-            ACTION_LOW, ACTION_HIGH, leaf.shape, dtype=leaf.dtype, device=leaf.device
-        )
+        observation_spec[HEURISTIC_ACTION] = self.executed_spec.clone()
         return observation_spec
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -115,28 +108,3 @@ class HeuristicControl(Transform):
                 f"{self.split.agent_dim}"
             )
         return tensordict.set(ACTION, self.split.merge(tensordict.get(HEURISTIC_ACTION), agents))
-
-
-class ControlledEnv(TransformedEnv):
-    """A ``UavVlcEnv`` under :class:`HeuristicControl`.
-
-    ``UavVlcEnv`` has a faster ``rand_action`` of its own, which TorchRL's ``TransformedEnv``
-    refuses once a transform changes the action spec; the random draws here (a collector's
-    ``init_random_frames``) come from the agents' action spec, TorchRL's ``EnvBase.rand_action``.
-    """
-
-    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
-        return EnvBase.rand_action(self, tensordict)
-
-
-def with_control(env, split):
-    """``env`` itself under full control; else ``env`` under :class:`HeuristicControl`."""
-    if split.full:
-        return env
-    return ControlledEnv(env, HeuristicControl(env, split))
-
-
-def make_env(run, batch_size: int, seed: int | None, device: str | None = None):
-    """The env a run's agents act in: its scenario, under its partial control [D15] if any."""
-    env = UavVlcEnv(run.scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
-    return with_control(env, control_split(run.control, run.scenario))

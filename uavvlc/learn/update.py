@@ -17,7 +17,9 @@ class NonFiniteLoss(RuntimeError):
     """A loss is NaN or infinite; raised before the optimizer step it would poison."""
 
 
-def build_loss(env, algo: AlgoConfig, hp: TrainConfig, split: ControlSplit | None = None) -> MultiAgentDDPGLoss:
+def build_loss(
+    env, algo: AlgoConfig, hp: TrainConfig, split: ControlSplit | None = None, bc_weight: float = 0.0
+) -> MultiAgentDDPGLoss:
     """The algorithm's actor and critics, wrapped in the one loss module.
 
     ``env``: the env the actors act in (under partial control [D15] a
@@ -36,6 +38,7 @@ def build_loss(env, algo: AlgoConfig, hp: TrainConfig, split: ControlSplit | Non
         local_critic_twin=twin,
         saturation_penalty=hp.actor_saturation_penalty,
         split=split,
+        bc_weight=bc_weight,
     )
 
 
@@ -52,8 +55,9 @@ def make_optimizers(loss: MultiAgentDDPGLoss, hp: TrainConfig) -> tuple[torch.op
 class Updater:
     """One critic update per call; every ``policy_delay``-th call also the actors and the targets."""
 
-    def __init__(self, loss: MultiAgentDDPGLoss, algo: AlgoConfig, hp: TrainConfig):
+    def __init__(self, loss: MultiAgentDDPGLoss, algo: AlgoConfig, hp: TrainConfig, demonstrations=None):
         self.loss = loss
+        self.demonstrations = demonstrations  # a replay buffer of demonstrations (behaviour cloning), or None
         self.policy_delay = algo.policy_delay
         self.batch_size = hp.batch_size
         self.actor_optim, self.critic_optim = make_optimizers(loss, hp)
@@ -103,7 +107,8 @@ class Updater:
         self.updates += 1
         if self.updates % self.policy_delay:
             return critic_terms, None
-        actor_terms = self.loss.actor_loss(batch)
+        demonstrations = None if self.demonstrations is None else self.demonstrations.sample(self.batch_size)
+        actor_terms = self.loss.actor_loss(batch, demonstrations)
         _check_finite(actor_terms["loss_actor"], actor_terms)
         self.actor_optim.zero_grad(set_to_none=True)
         actor_terms["loss_actor"].backward()

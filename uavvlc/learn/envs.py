@@ -1,0 +1,53 @@
+"""The env a run's agents act in: the scenario's ``UavVlcEnv``, under the run's partial control
+[D15] (:class:`~uavvlc.learn.transforms.HeuristicControl`) and designs (:mod:`uavvlc.learn.designs`).
+
+Training, its evaluations and a checkpoint's evaluation all build it here, so a policy always
+acts in the env it was trained in.
+"""
+
+from __future__ import annotations
+
+from tensordict import TensorDictBase
+from torchrl.envs import Compose, EnvBase, TransformedEnv
+
+from uavvlc.env import UavVlcEnv
+from uavvlc.learn.config import DesignConfig, control_split
+from uavvlc.learn.designs import RelativeFeatures, WaypointMotion
+from uavvlc.learn.transforms import HeuristicControl
+
+
+class ControlledEnv(TransformedEnv):
+    """A ``UavVlcEnv`` under the run's action and observation transforms.
+
+    ``UavVlcEnv`` has a faster ``rand_action`` of its own, which TorchRL's ``TransformedEnv``
+    refuses once a transform changes the action spec; the random draws here (a collector's
+    ``init_random_frames``) come from the agents' action spec, TorchRL's ``EnvBase.rand_action``.
+    """
+
+    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        return EnvBase.rand_action(self, tensordict)
+
+
+def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
+    """``env`` itself for the paper's design under full control; else ``env`` under the transforms.
+
+    Their order matters for the action: a step inverts them last to first, so the agents' part is
+    first completed by the heuristic's (``HeuristicControl``), then a waypoint becomes a command.
+    """
+    design = design or DesignConfig()
+    transforms = []
+    if design.relative_features:
+        transforms.append(RelativeFeatures(env))
+    if design.waypoint != "none":
+        transforms.append(WaypointMotion(env, design.waypoint, design.waypoint_range))
+    if not split.full:
+        transforms.append(HeuristicControl(env, split))
+    if not transforms:
+        return env
+    return ControlledEnv(env, transforms[0] if len(transforms) == 1 else Compose(*transforms))
+
+
+def make_env(run, batch_size: int, seed: int | None, device: str | None = None):
+    """The env a run's agents act in: its scenario, under its partial control [D15] and designs."""
+    env = UavVlcEnv(run.scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
+    return with_control(env, control_split(run.control, run.scenario), run.design)
