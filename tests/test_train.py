@@ -87,12 +87,28 @@ def test_seeded_run_repeats_exactly(tmp_path):
     assert rows(tmp_path / "a") != rows(tmp_path / "c")
 
 
-def test_resume_equals_uninterrupted(tmp_path):
-    full = train(compose_run(), tmp_path / "full")
-    train(compose_run(), tmp_path / "part", stop_after_frames=4)
+# the designs with state of their own: n-step windows pending, demonstrations in a replay of their own
+RESUMED_DESIGNS = {
+    "paper": [],
+    "designs": [
+        "train.n_step=3",
+        "design.demonstrations=40",
+        "design.bc_weight=1.0",
+        "design.waypoint=users",
+        "design.relative_features=true",
+        "control.allocation=heuristic",
+    ],
+}
+
+
+@pytest.mark.parametrize("design", list(RESUMED_DESIGNS))
+def test_resume_equals_uninterrupted(tmp_path, design):
+    extra = RESUMED_DESIGNS[design]
+    full = train(compose_run(*extra), tmp_path / "full")
+    train(compose_run(*extra), tmp_path / "part", stop_after_frames=4)
     last = tmp_path / "part" / "checkpoints" / "last.pt"
     assert checkpoint.load(last)["progress"]["frame"] == 4
-    resumed = train(compose_run(f"resume={last}"), tmp_path / "resumed")
+    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
     assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
     assert resumed["final_eval"] == full["final_eval"]
     loaded = [checkpoint.load(tmp_path / d / "checkpoints" / "final.pt")["loss"] for d in ("full", "resumed")]

@@ -75,6 +75,9 @@ class TrainConfig:
     lr_actor: float = 9e-5  # this and the next three: the best trial of docs/results/tuning/
     lr_critic: float = 3.4e-4
     gamma: float = 0.99
+    # n-step value targets (beyond SPEC 8's one-step ones; 1: the paper's): every backup reaches
+    # n decisions ahead (uavvlc/learn/nstep.py)
+    n_step: int = 1
     tau: float = 0.0055
     exploration_sigma_init: float = 0.32
     exploration_sigma_end: float = 0.05
@@ -241,6 +244,7 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
         ("train.lr_actor", hp.lr_actor > 0, "a number > 0"),
         ("train.lr_critic", hp.lr_critic > 0, "a number > 0"),
         ("train.gamma", 0 <= hp.gamma <= 1, "a number in [0, 1]"),
+        ("train.n_step", hp.n_step >= 1, "an integer >= 1 (1: one-step targets)"),
         ("train.tau", 0 < hp.tau <= 1, "a number in (0, 1]"),
         (
             "train.exploration_sigma_end",

@@ -57,9 +57,9 @@ class NoisyDemonstrations:
 
 
 def collect(env, demonstrator: Demonstrator, decisions: int, noise: float) -> TensorDictBase:
-    """``ceil(decisions / B)`` steps of every scenario of ``env``, flattened, with the per-agent
+    """``ceil(decisions / B)`` steps of every scenario of ``env`` (``[B, T]``), with the per-agent
     episode ends and the clean demonstrated actions; the env carries on from reset."""
     steps = max(1, math.ceil(decisions / env.batch_size[0]))
     with torch.no_grad():
         data = env.rollout(steps, policy=NoisyDemonstrations(demonstrator, noise), break_when_any_done=False)
-    return AgentDone.from_env(env)(data).reshape(-1)
+    return AgentDone.from_env(env)(data)

@@ -16,11 +16,13 @@ import argparse
 import json
 
 import torch
+from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uavvlc.env import UavVlcEnv
 from uavvlc.env.actions import layout_of
 from uavvlc.learn.checkpoint import load_policy_and_loss
+from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import steady_frames
 
 SATURATED = 0.99  # |u| above this: tanh'(x) < 0.02, the actor's gradient through it is nearly gone
@@ -47,7 +49,7 @@ def critic_bias(loss, env: UavVlcEnv, seed: int) -> dict[str, float]:
         td = env.reset()
         for _ in range(steps):
             td = loss.actor_network(td)
-            obs, action = td.get(keys.observation), td.get(keys.action)
+            obs, action = td.get(keys.observation), loss.executed(td, td.get(keys.action))  # as executed [D15]
             actions.append(action)
             local_q.append(loss.local_value(obs, action.transpose(0, 1)).transpose(0, 1).squeeze(-1))  # [B, F]
             if loss.has_global:
@@ -95,8 +97,45 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     loss, run = load_policy_and_loss(args.checkpoint)
     seed = run.train.eval_seed if args.seed is None else args.seed
-    env = UavVlcEnv(run.scenario, batch_size=args.envs, seed=seed)
-    print(json.dumps(critic_bias(loss, env, seed), indent=2))
+    env = make_env(run, args.envs, seed=seed)
+    out = critic_bias(loss, env, seed)
+    if run.scenario.num_uavs == 1 and run.scenario.num_users == 1 and run.design.waypoint == "none":
+        out["hand_made_states"] = hand_made_states(loss, make_env(run, len(HAND_MADE), seed=seed))
+    print(json.dumps(out, indent=2))
+
+
+# one UAV over one static user at the disk's centre: (name, UAV position, the motion a good policy takes)
+HAND_MADE = (
+    ("50 m straight above", (25.0, 25.0, 50.0), "descend: u_z < 0"),
+    ("at z_min straight above", (25.0, 25.0, 5.0), "hold: u_z about 0, u_xy about 0"),
+    ("at z_min, 30 m east (out of the cone)", (55.0, 25.0, 5.0), "toward the user: u_x < 0 (or climb)"),
+)
+
+
+def hand_made_states(loss, env) -> list[dict]:
+    """The actor's motion command and the local critic's gradient along it, at a frame start, on
+    hand-made states of one UAV over one static user where the right motion is known."""
+    cfg = env.cfg
+    uav = torch.tensor([[position] for _, position, _ in HAND_MADE], dtype=env.dtype)
+    users = torch.tensor([[[cfg.area_center_x, cfg.area_center_y, 0.0]]] * len(HAND_MADE), dtype=env.dtype)
+    state = TensorDict({"uav_position": uav, "user_position": users}, batch_size=[len(HAND_MADE)])
+    td = env.reset(TensorDict({"state": state}, batch_size=env.batch_size), set_state=True)
+    with torch.no_grad():
+        td = loss.actor_network(td)
+    obs = td.get(loss.tensor_keys.observation)
+    action = td.get(loss.tensor_keys.action).clone().requires_grad_(True)
+    value = loss.local_value(obs, loss.executed(td, action).transpose(0, 1), detach=True).sum()
+    (gradient,) = torch.autograd.grad(value, [action])
+    return [
+        {
+            "state": name,
+            "right_motion": right,
+            "u_acc": [round(x, 3) for x in action[i, 0, :3].tolist()],
+            "dQ_du_acc": [round(x, 4) for x in gradient[i, 0, :3].tolist()],
+            "u_assoc_pow": [round(x, 3) for x in action[i, 0, 3:].tolist()],
+        }
+        for i, (name, _, right) in enumerate(HAND_MADE)
+    ]
 
 
 if __name__ == "__main__":

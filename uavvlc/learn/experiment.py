@@ -32,6 +32,7 @@ from uavvlc.learn.evaluation import evaluate
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION
+from uavvlc.learn.nstep import NStepReturns
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
@@ -73,6 +74,7 @@ class Experiment:
         self._setup_task()
         self._setup_algorithm()
         self._setup_exploration()
+        self._setup_targets()
         self._setup_buffer()
         self.table = CsvTable(self.out / "metrics.csv")
         self.signals = StopSignals()
@@ -110,6 +112,11 @@ class Experiment:
             action_key=ACTION,
         )
 
+    def _setup_targets(self) -> None:
+        """n-step windows of what is stored (train.n_step > 1); the metrics stay the steps'."""
+        hp = self.run.train
+        self.nstep = NStepReturns(hp.n_step, hp.gamma) if hp.n_step > 1 else None
+
     def _setup_buffer(self) -> None:
         # batches of train.batch_size are drawn by the updater (Updater.run), a frame's at once
         storage = LazyTensorStorage(self.run.train.buffer_size, device=self.env.device)
@@ -134,6 +141,7 @@ class Experiment:
             "updater": self.updater.state_dict(),
             "buffer": checkpoint.buffer_state(self.buffer),
             "demonstrations": None if self.demonstrations is None else checkpoint.buffer_state(self.demonstrations),
+            "nstep": None if self.nstep is None else self.nstep.state_dict(),
             "noise": self.noise.state_dict(),
             "progress": asdict(self.progress),
             "rows": self.table.rows,
@@ -154,6 +162,8 @@ class Experiment:
         checkpoint.load_buffer_state(self.buffer, state["buffer"])
         if self.demonstrations is not None:
             checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
+        if self.nstep is not None:
+            self.nstep.load_state_dict(state["nstep"])
         self.noise.load_state_dict(state["noise"])
         self.run_files = dict(state.get("run_files") or {})
         self.progress = Progress(**state["progress"])
@@ -221,9 +231,11 @@ class Experiment:
             return
         demonstrator = Demonstrator(self.env, self.split, design)
         data = demonstrations.collect(self.env, demonstrator, design.demonstrations, design.demonstration_noise)
-        self.buffer.extend(data.select(*self.loss.in_keys))
+        hp = self.run.train
+        stored = data if hp.n_step == 1 else NStepReturns(hp.n_step, hp.gamma)(data)  # their own windows
+        self.buffer.extend(stored.select(*self.loss.in_keys).reshape(-1))
         if self.demonstrations is not None:
-            self.demonstrations.extend(data.select(*self.demonstrations_keys))
+            self.demonstrations.extend(data.select(*self.demonstrations_keys).reshape(-1))
 
     @property
     def demonstrations_keys(self) -> tuple:
@@ -244,7 +256,9 @@ class Experiment:
     def _train_on(self, data, start: float) -> dict:
         """Store one frame, run the updates it is owed, and return its metrics row."""
         hp, progress = self.run.train, self.progress
-        self.buffer.extend(data.select(*self.loss.in_keys).reshape(-1))
+        stored = data if self.nstep is None else self.nstep(data)  # n - 1 steps late with n-step targets
+        if stored.numel():
+            self.buffer.extend(stored.select(*self.loss.in_keys).reshape(-1))
         progress.decisions += data.numel()
         progress.frame += 1
         losses: dict[str, float] = {}

@@ -69,6 +69,9 @@ class MultiAgentDDPGLoss(LossModule):
         heuristic_action: NestedKey = ("agents", "heuristic_action")
         # in a demonstration replay: the demonstrator's clean action in the agents' action space
         demonstration_action: NestedKey = ("agents", "demonstration_action")
+        # n-step targets: the decisions to the bootstrapped state, per agent [n, F, 1] and global [n, 1]
+        steps_to_next_obs: NestedKey = ("agents", "steps_to_next_obs")
+        global_steps_to_next_obs: NestedKey = "steps_to_next_obs"
 
     default_keys = _AcceptedKeys
     default_value_estimator = ValueEstimators.TD0
@@ -84,10 +87,12 @@ class MultiAgentDDPGLoss(LossModule):
         saturation_penalty: float = 0.0,
         split: ControlSplit | None = None,
         bc_weight: float = 0.0,
+        n_step: int = 1,
     ):
         super().__init__()
         self.algo = algo
         self.bc_weight = float(bc_weight)
+        self.n_step = int(n_step)  # > 1: the batch holds n-step rewards and steps_to_next_obs (learn/nstep.py)
         # which part of the executed action the actors choose [D15]; None: all of it
         self.split = None if split is None or split.full else split
         self.gamma = gamma
@@ -123,6 +128,10 @@ class MultiAgentDDPGLoss(LossModule):
         if self.split is not None:
             now.append(keys.heuristic_action)
             nxt.append(keys.heuristic_action)
+        if self.n_step > 1:
+            now.append(keys.steps_to_next_obs)
+            if self.has_global:
+                now.append(keys.global_steps_to_next_obs)
         return [*now, *(("next", key) for key in dict.fromkeys(nxt))]
 
     def online_networks(self) -> dict[str, torch.nn.Module]:
@@ -154,9 +163,14 @@ class MultiAgentDDPGLoss(LossModule):
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         keys = self.tensor_keys
-        self._value_estimator.set_keys(reward=keys.reward, done=keys.done, terminated=keys.terminated)
+        self._value_estimator.set_keys(
+            reward=keys.reward, done=keys.done, terminated=keys.terminated, steps_to_next_obs=keys.steps_to_next_obs
+        )
         self.global_value_estimator.set_keys(
-            reward=keys.global_reward, done=keys.global_done, terminated=keys.global_terminated
+            reward=keys.global_reward,
+            done=keys.global_done,
+            terminated=keys.global_terminated,
+            steps_to_next_obs=keys.global_steps_to_next_obs,
         )
 
     # -- the networks on tensors (member-first outputs [F, n, ...]) --------------------------------
@@ -231,6 +245,8 @@ class MultiAgentDDPGLoss(LossModule):
         team = reward.sum(-2, keepdim=True).expand_as(reward)
         step = {("next", keys.reward): team}
         step |= {("next", key): batch.get(("next", key)) for key in (keys.done, keys.terminated)}
+        if self.n_step > 1:
+            step[keys.steps_to_next_obs] = batch.get(keys.steps_to_next_obs)
         return TensorDict(step, batch_size=[])
 
     def critic_loss(self, batch: TensorDictBase) -> TensorDict:

@@ -39,6 +39,7 @@ def build_loss(
         saturation_penalty=hp.actor_saturation_penalty,
         split=split,
         bc_weight=bc_weight,
+        n_step=hp.n_step,
     )
 
 
