@@ -470,3 +470,95 @@ def test_real_tiny_run_with_trajectories(tmp_path):
     for ext in ("png", "pdf"):
         assert (job.parent / f"e7_trajectories.{ext}").stat().st_size > 1000
         assert (job.parent / f"unnamed_curves.{ext}").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# files the report cannot read exactly: the job is malformed, none of its numbers used
+# ---------------------------------------------------------------------------------------------
+def _edit_metrics(job: Path, edit) -> None:
+    lines = (job / "metrics.csv").read_text().splitlines()
+    (job / "metrics.csv").write_text(edit(lines))
+
+
+def _edit_summary(job: Path, edit) -> None:
+    summary = json.loads((job / "summary.json").read_text())
+    edit(summary)
+    (job / "summary.json").write_text(json.dumps(summary))
+
+
+def _cell(lines: list[str], row: int, column: int, value: str) -> list[str]:
+    cells = lines[row].split(",")
+    cells[column] = value
+    return lines[:row] + [",".join(cells)] + lines[row + 1 :]
+
+
+DAMAGES = {
+    # a write cut short: the last row's last number shorter ("-0.5" -> "-0."), no line end
+    "cut": (lambda job: _edit_metrics(job, lambda lines: "\n".join(lines)[:-2]), "metrics.csv: its last line"),
+    "cells": (
+        lambda job: _edit_metrics(job, lambda lines: "\n".join(lines[:5] + [lines[5][:-5]] + lines[6:]) + "\n"),
+        "metrics.csv line 6: 7 cells, the header has 8",
+    ),
+    "text": (
+        lambda job: _edit_metrics(job, lambda lines: "\n".join(_cell(lines, 7, 3, "n/a")) + "\n"),
+        "metrics.csv line 8, column train/reward: 'n/a' is not a number",
+    ),
+    "empty": (lambda job: (job / "metrics.csv").write_text(""), "metrics.csv: empty"),
+    "rows": (
+        lambda job: _edit_metrics(job, lambda lines: "\n".join(lines[:-1]) + "\n"),
+        "metrics.csv: 19 rows, summary.json says 20 frames",
+    ),
+    "no_key": (lambda job: _edit_summary(job, lambda s: s.pop("final_eval")), "summary.json: no final_eval"),
+    "no_frames": (lambda job: _edit_summary(job, lambda s: s.pop("frames")), "summary.json: no frames"),
+    "no_checkpoint": (lambda job: _edit_summary(job, lambda s: s.pop("checkpoint")), "summary.json: no checkpoint"),
+    "not_number": (
+        lambda job: _edit_summary(job, lambda s: s["final_eval"].update(steady_reward="-1.0")),
+        "summary.json: final_eval holds values that are not numbers (steady_reward)",
+    ),
+    "no_metric": (
+        lambda job: _edit_summary(job, lambda s: s["final_eval"].pop("steady_outage")),
+        "summary.json: final_eval has no steady_outage",
+    ),
+    "config": (lambda job: (job / "config.yaml").write_text("scenario: [\n"), "config.yaml: unreadable YAML"),
+    "overrides": (
+        lambda job: (job / ".hydra" / "overrides.yaml").write_text("seed: 0\n"),
+        ".hydra/overrides.yaml: a YAML dict, not a list",
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGES))
+def test_a_job_with_a_file_it_cannot_read_exactly_is_malformed(tmp_path, damage):
+    from uavvlc.report.sweep import load_job
+
+    job = write_job(tmp_path, "w", ["seed=0"], seed=0, experiment=None)
+    assert load_job(job).ok
+    edit, note = DAMAGES[damage]
+    edit(job)
+    loaded = load_job(job)
+    assert loaded.status == "malformed" and note in loaded.note, loaded.note
+    assert not (loaded.final_eval or loaded.steady_eval or loaded.final_window or loaded.curves or loaded.summary)
+
+
+def test_a_cut_metrics_row_takes_its_job_out_of_every_number(tmp_path):
+    root = motion_sweep(tmp_path / "sweep", [-0.9, -0.7], [-1.0, -1.01])
+    job = next(root.glob("1_*"))  # seed 1 of constant_acceleration: its last row cut inside a number
+    _edit_metrics(job, lambda lines: "\n".join(lines)[:-2])
+    md = build_report(root, trajectory=False).read_text()
+    rows = table_rows(md, "motion", "Training final window")
+    assert rows["scenario.motion=constant_acceleration"][1] == "1 (seed 0)"
+    assert "1 malformed (seed 1)" in rows["scenario.motion=constant_acceleration"][2]
+    assert rows["scenario.motion=constant_acceleration"][3].startswith("-0.9 ")  # seed 0's alone
+    assert f"`{job.name}` (seed 1): malformed; metrics.csv: its last line has no line end" in md
+
+
+def test_stops_in_the_final_evaluation_and_errors_are_not_ok(tmp_path):
+    from uavvlc.report.sweep import load_job
+
+    job = write_job(tmp_path, "w", ["seed=0"], seed=0, experiment=None)
+    _edit_summary(job, lambda s: s.update(final_eval=None, stopped_by="SIGTERM"))
+    loaded = load_job(job)
+    assert loaded.status == "incomplete" and "stopped by SIGTERM during the final evaluation" in loaded.note
+    _edit_summary(job, lambda s: s.update(stopped_by=None, error="non-finite loss: loss_actor is nan"))
+    loaded = load_job(job)
+    assert loaded.status == "failed" and "loss_actor is nan" in loaded.note and not loaded.final_window

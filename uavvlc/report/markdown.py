@@ -73,9 +73,14 @@ DEFINITIONS = f"""\
 
 - **Job status.** *ok*: the folder has `summary.json` and the run reached its planned frames
   (`train.total_decisions // (train.num_envs * scenario.decisions_per_frame)`); *incomplete*: a
-  `summary.json` of a run stopped early (signal; its checkpoint is `last.pt`); *failed*: a folder
-  with content but no `summary.json` (the last line of `error.txt` is shown; a job still running
-  looks the same); *not started*: an empty folder. Only ok runs enter any number.
+  `summary.json` of a run stopped early (signal; its checkpoint is `last.pt`), or stopped during
+  its final evaluation (`final.pt` whole, no evaluation); *failed*: a folder with content but no
+  `summary.json` (the last line of `error.txt` is shown; a job still running looks the same), or a
+  summary whose `error` says what ended the run (non-finite numbers); *malformed*: a file the
+  report cannot read exactly (a `metrics.csv` row cut short or with a wrong number of cells, a
+  cell that is not a number, a `summary.json` without a key it needs or whose `frames` are not
+  `metrics.csv`'s rows, an unreadable `config.yaml` or `.hydra/overrides.yaml`; the file is
+  named); *not started*: an empty folder. Only ok runs enter any number.
 - **Variant.** The jobs with the same overrides (`.hydra/overrides.yaml`, else parsed from the
   Hydra folder name `N_key=value,...`), leaving out {", ".join(f"`{k}`" for k in IGNORED_OVERRIDES)}
   and every key starting with {", ".join(f"`{p}`" for p in IGNORED_PREFIXES)} (Hydra's own settings,

@@ -5,6 +5,7 @@ metrics.csv, summary.json), their status, and their grouping into variants.
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
@@ -78,7 +79,7 @@ def _ignored(key: str) -> bool:
 @dataclass
 class Job:
     path: Path
-    status: str  # ok | incomplete | failed | not started
+    status: str  # ok | incomplete | failed | malformed | not started
     note: str = ""
     overrides: list[str] | None = None
     overrides_from: str = ""
@@ -115,23 +116,48 @@ def lookup(cfg: dict | None, dotted: str):
     return node
 
 
+class MalformedFile(ValueError):
+    """A job's file the report cannot read exactly: the job is marked malformed, none of its numbers used."""
+
+
 def read_metrics(path: Path) -> dict[str, np.ndarray]:
-    """metrics.csv as float columns (empty cells: NaN)."""
-    with path.open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    if not rows:
-        return {}
-    columns = {}
-    for name in rows[0]:
-        values = []
-        for row in rows:
-            cell = row.get(name)
-            try:
-                values.append(float(cell) if cell not in (None, "") else math.nan)
-            except ValueError:
-                values.append(math.nan)
-        columns[name] = np.asarray(values, dtype=float)
-    return columns
+    """metrics.csv as float columns (empty cells: NaN, a column that appeared after that row).
+
+    Read exactly or not at all: an empty file, a last row without its line end (a write cut
+    short: its last cell may be a shorter number), a row with another number of cells than the
+    header, or a cell that is not a number raise :class:`MalformedFile`, naming the line.
+    """
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise MalformedFile(f"{path.name}: unreadable ({err})") from None
+    if not text.strip():
+        raise MalformedFile(f"{path.name}: empty")
+    if not text.endswith("\n"):
+        raise MalformedFile(f"{path.name}: its last line has no line end (cut while being written)")
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline=""), strict=True))
+    except csv.Error as err:
+        raise MalformedFile(f"{path.name}: not CSV ({err})") from None
+    header = rows[0]
+    if len(set(header)) != len(header) or "" in header:
+        raise MalformedFile(f"{path.name}: its header has empty or repeated column names")
+    columns: list[list[float]] = [[] for _ in header]
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise MalformedFile(f"{path.name} line {line}: {len(row)} cells, the header has {len(header)}")
+        for name, cell, column in zip(header, row, columns, strict=True):
+            column.append(_metric_cell(cell, f"{path.name} line {line}, column {name}"))
+    return {name: np.asarray(values, dtype=float) for name, values in zip(header, columns, strict=True)}
+
+
+def _metric_cell(cell: str, where: str) -> float:
+    if cell == "":
+        return math.nan
+    try:
+        return float(cell)
+    except ValueError:
+        raise MalformedFile(f"{where}: {cell!r} is not a number") from None
 
 
 def final_window_means(curves: dict[str, np.ndarray]) -> dict[str, float]:
@@ -184,26 +210,47 @@ def _expected_frames(cfg: dict | None) -> int | None:
 def load_job(path: Path) -> Job:
     """One job folder: who it is (overrides, config, seed, variant key) and what it reached."""
     job = Job(path=path, status="failed")
-    _read_identity(job, path)
+    malformed = _read_identity(job, path)
     if not any(p.is_file() for p in path.rglob("*")):
         job.status, job.note = "not started", "empty folder"
+        return job
+    if malformed:  # its variant or config may be wrong: none of its numbers is used
+        job.status, job.note = "malformed", "; ".join(malformed)
         return job
     _read_results(job, path)
     return job
 
 
-def _read_identity(job: Job, path: Path) -> None:
-    overrides = _read_yaml(path / ".hydra" / "overrides.yaml")
-    if isinstance(overrides, list):
+def _read_yaml_file(job: Path, name: str, kind: type, problems: list[str]):
+    """``job/name`` parsed as YAML if it is a ``kind``; None if absent; else None and a problem named."""
+    path = job / name
+    if not path.exists():
+        return None
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        problems.append(f"{name}: unreadable YAML ({type(err).__name__})")
+        return None
+    if not isinstance(data, kind):
+        problems.append(f"{name}: a YAML {type(data).__name__}, not a {kind.__name__}")
+        return None
+    return data
+
+
+def _read_identity(job: Job, path: Path) -> list[str]:
+    """The job's overrides, config, experiment, seed and variant key; returns its files that could
+    not be read (overrides from the folder name then)."""
+    problems: list[str] = []
+    overrides = _read_yaml_file(path, ".hydra/overrides.yaml", list, problems)
+    if overrides is not None:
         job.overrides, job.overrides_from = [str(o) for o in overrides], ".hydra/overrides.yaml"
     else:
         from_name = _folder_overrides(path.name)
         if from_name is not None:
             job.overrides, job.overrides_from = from_name, "folder name"
-    for candidate in (path / "config.yaml", path / ".hydra" / "config.yaml"):
-        cfg = _read_yaml(candidate) if candidate.exists() else None
-        if isinstance(cfg, dict):
-            job.config = cfg
+    for candidate in ("config.yaml", ".hydra/config.yaml"):
+        job.config = _read_yaml_file(path, candidate, dict, problems)
+        if job.config is not None:
             break
     parsed = [parse_override(o) for o in job.overrides or []]
     experiment = lookup(job.config, "experiment") or next((v for k, v in parsed if k == "experiment"), None)
@@ -217,40 +264,54 @@ def _read_identity(job: Job, path: Path) -> None:
         job.seed = None
     if job.overrides is not None:
         job.key = tuple(sorted((k, canon(v)) for k, v in parsed if not _ignored(k)))
+    return problems
+
+
+# what the report reads in summary.json (the references are optional: older runs lack some)
+SUMMARY_KEYS = {"frames": (int,), "checkpoint": (str, type(None)), "final_eval": (dict, type(None))}
+EVAL_BLOCKS = ("final_eval", *REFERENCES.values())
+
+
+def read_summary(path: Path) -> dict:
+    """summary.json, checked: a JSON object with the keys the report reads, each evaluation's values numbers."""
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise MalformedFile(f"summary.json: unreadable ({err})") from None
+    if not isinstance(summary, dict):
+        raise MalformedFile(f"summary.json holds a JSON {type(summary).__name__}, not an object")
+    missing = [key for key in SUMMARY_KEYS if key not in summary]
+    if missing:
+        raise MalformedFile(f"summary.json: no {', '.join(missing)}")
+    for key, kinds in SUMMARY_KEYS.items():
+        if isinstance(summary[key], bool) or not isinstance(summary[key], kinds):
+            raise MalformedFile(f"summary.json: {key} is {summary[key]!r}")
+    for block in (b for b in EVAL_BLOCKS if summary.get(b) is not None):
+        values = summary[block]
+        bad = [k for k, v in values.items() if not _is_number(v)] if isinstance(values, dict) else [block]
+        if bad:
+            raise MalformedFile(f"summary.json: {block} holds values that are not numbers ({', '.join(bad[:3])})")
+    return summary
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _read_results(job: Job, path: Path) -> None:
-    summary_path = path / "summary.json"
-    if summary_path.exists():
-        try:
-            summary = json.loads(summary_path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            job.note = f"unreadable summary.json ({err})"
-            return
-        if not isinstance(summary, dict):
-            job.note = f"summary.json holds a JSON {type(summary).__name__}, not an object"
-            return
-        job.summary = summary
-    if (path / "metrics.csv").exists():
-        try:
-            job.curves = read_metrics(path / "metrics.csv")
-        except (OSError, UnicodeDecodeError, csv.Error) as err:
-            job.note = f"unreadable metrics.csv ({err})"
-    if job.summary is None:
-        error = path / "error.txt"
-        if error.exists():
-            lines = [line.strip() for line in error.read_text(errors="replace").splitlines() if line.strip()]
-            job.note = f"error.txt: {lines[-1] if lines else '(empty)'}"
-        else:
-            job.note = "no summary.json (failed, killed, or still running)"
+    if not (path / "summary.json").exists():
+        job.note = _failure_note(path)
         return
-    frames, expected = job.summary.get("frames"), _expected_frames(job.config)
-    if str(job.summary.get("checkpoint", "")).endswith("last.pt") or (
-        expected is not None and isinstance(frames, int) and frames < expected
-    ):
-        job.status, job.note = "incomplete", f"stopped early: {frames} of {expected or '?'} frames"
+    try:
+        summary = read_summary(path / "summary.json")
+        curves = read_metrics(path / "metrics.csv") if (path / "metrics.csv").exists() else {}
+        job.status, job.note = _status_of(summary, curves, job.config)
+    except MalformedFile as err:
+        job.status, job.note = "malformed", str(err)
         return
-    job.status = "ok"
+    job.summary, job.curves = summary, curves
+    if not job.ok:
+        return
     job.final_window = final_window_means(job.curves)
     if "reward" not in job.final_window and isinstance(job.summary.get("last_frames_reward"), int | float):
         job.final_window["reward"] = float(job.summary["last_frames_reward"])  # the same window
@@ -260,6 +321,35 @@ def _read_results(job: Job, path: Path) -> None:
     job.steady_references = {
         name: (steady_part(block) or None) if block else None for name, block in job.references.items()
     }
+
+
+def _failure_note(path: Path) -> str:
+    error = path / "error.txt"
+    if not error.exists():
+        return "no summary.json (failed, killed, or still running)"
+    lines = [line.strip() for line in error.read_text(errors="replace").splitlines() if line.strip()]
+    return f"error.txt: {lines[-1] if lines else '(empty)'}"
+
+
+def _status_of(summary: dict, curves: dict, config: dict | None) -> tuple[str, str]:
+    """A read summary's status and note; MalformedFile where an ok run's files disagree or lack a number."""
+    frames, expected = summary["frames"], _expected_frames(config)
+    if summary.get("error"):
+        return "failed", f"summary.json: {summary['error']}"
+    if str(summary["checkpoint"]).endswith("last.pt") or (expected is not None and frames < expected):
+        return "incomplete", f"stopped early: {frames} of {expected or '?'} frames"
+    if summary["final_eval"] is None:
+        if summary.get("stopped_by"):  # training done, final.pt whole: only its evaluation is missing
+            stop = summary["stopped_by"]
+            return "incomplete", f"stopped by {stop} during the final evaluation ({summary['checkpoint']} is whole)"
+        raise MalformedFile("summary.json: final_eval is null in a run that was not stopped")
+    needed = [f"{p}{m}" for m in TABLE_METRICS for p in ("", "steady_") if f"{p}{m}" not in summary["final_eval"]]
+    if needed:
+        raise MalformedFile(f"summary.json: final_eval has no {', '.join(needed)}")
+    rows = len(next(iter(curves.values()))) if curves else None
+    if rows is not None and rows != frames:
+        raise MalformedFile(f"metrics.csv: {rows} rows, summary.json says {frames} frames")
+    return "ok", ""
 
 
 def _natural(path: Path):
