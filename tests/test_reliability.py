@@ -9,8 +9,10 @@
    buffer is saved to its filled length, run folders carry the seed and do not collide.
 """
 
+import json
 import os
 import pickle
+import re
 import signal
 import subprocess
 import sys
@@ -224,7 +226,7 @@ def test_report_reads_a_summary_that_is_not_a_json_object(tmp_path):
     job.mkdir()
     (job / "summary.json").write_text("[1, 2, 3]")
     loaded = load_job(job)
-    assert loaded.status == "failed" and "not an object" in loaded.note
+    assert loaded.status == "malformed" and "not an object" in loaded.note
 
 
 def test_orphaned_temporaries_go_and_the_buffer_is_saved_to_its_filled_length(tmp_path):
@@ -244,3 +246,281 @@ def test_run_folders_carry_the_seed_and_do_not_collide():
         first = compose(config_name="config", overrides=["seed=3"], return_hydra_config=True).hydra.run.dir
         second = compose(config_name="config", overrides=["seed=3"], return_hydra_config=True).hydra.run.dir
     assert first.endswith("_modified_seed3") and first != second
+
+
+# ---------------------------------------------------------------------------------------------
+# round 2 (issue 20): every end leaves a summary or nothing new, every bad input one line
+# ---------------------------------------------------------------------------------------------
+HYDRA_TEXTS = {"config.yaml": "seed: 0\n", "hydra.yaml": "hydra: {}\n", "overrides.yaml": "- algo=maddpg\n"}
+
+
+@pytest.fixture(scope="module")
+def stopped(tmp_path_factory):
+    """One run stopped after 4 of its 8 frames (shared: tests copy what they change)."""
+    return stopped_run(tmp_path_factory.mktemp("stopped") / "run")
+
+
+def run_cli(module, monkeypatch, *argv):
+    """``python -m uavvlc.<module> argv`` in this process (Hydra's own main): its exit status or message."""
+    import importlib
+
+    monkeypatch.setattr(sys, "argv", [f"uavvlc.{module}", *argv])
+    with pytest.raises(SystemExit) as exited:
+        importlib.import_module(f"uavvlc.{module}").main()
+    return exited.value.code
+
+
+def hydra_run_folder(folder):
+    """A run folder as Hydra starts it: ``.hydra/*.yaml`` (HYDRA_TEXTS) and the job's log."""
+    (folder / ".hydra").mkdir(parents=True)
+    for name, text in HYDRA_TEXTS.items():
+        (folder / ".hydra" / name).write_text(text)
+    (folder / "train.log").write_text("")
+    return folder / ".hydra"
+
+
+def hydra_files(hydra_dir):
+    return {name: (hydra_dir / name).read_text() for name in HYDRA_TEXTS}
+
+
+def test_a_failed_resume_in_place_puts_the_runs_hydra_metadata_back(tmp_path, monkeypatch, stopped):
+    folder = tmp_path / "run"
+    hydra_dir = hydra_run_folder(folder)
+    train(compose_run("algo=maddpg"), folder, stop_after_frames=4, overrides=["algo=maddpg"], hydra_dir=hydra_dir)
+    assert hydra_files(hydra_dir / "original") == HYDRA_TEXTS  # the run's own copy, kept when it started
+    cut = folder / "checkpoints" / "cut.pt"
+    cut.write_bytes((folder / "checkpoints" / "last.pt").read_bytes()[:5000])
+    before = {path: path.read_bytes() for path in folder.rglob("*") if path.is_file()}
+    for bad in (folder / "checkpoints" / "nope.pt", cut):
+        # the real Hydra rewrites .hydra/*.yaml for this attempt before uavvlc runs; then it is refused
+        message = run_cli("train", monkeypatch, f"resume={bad}", f"hydra.run.dir={folder}", "progress=false")
+        assert isinstance(message, str) and f"resume: {bad}" in message and "\n" not in message
+        assert hydra_files(hydra_dir) == HYDRA_TEXTS, bad
+        assert {path: path.read_bytes() for path in folder.rglob("*") if path.is_file()} == before
+
+
+def test_a_failed_start_in_a_fresh_folder_leaves_nothing(tmp_path, monkeypatch):
+    folder = tmp_path / "fresh"
+    message = run_cli("train", monkeypatch, "train.lr_actor=-1", f"hydra.run.dir={folder}")
+    assert "train.lr_actor=-1.0: allowed a number > 0" in message
+    assert not folder.exists()  # Hydra's .hydra/ and train.log of the attempt removed with it
+    assert tmp_path.exists()
+
+
+def test_only_a_folder_of_hydras_files_is_removed(tmp_path):
+    from uavvlc.learn.run_folder import discard_failed_start
+
+    for extra in ("notes.txt", ".hydra/original/config.yaml", "checkpoints/last.pt"):
+        folder = tmp_path / extra.replace("/", "_")
+        hydra_dir = hydra_run_folder(folder)
+        (folder / extra).parent.mkdir(parents=True, exist_ok=True)
+        (folder / extra).write_text("kept")
+        assert not discard_failed_start(folder, hydra_dir, "train.log")
+        assert (folder / extra).read_text() == "kept" and hydra_files(hydra_dir) == HYDRA_TEXTS
+    folder = tmp_path / "only_hydra"
+    assert discard_failed_start(folder, hydra_run_folder(folder), "train.log") and not folder.exists()
+
+
+def test_a_checkpoint_cannot_choose_where_its_run_files_go(tmp_path):
+    from uavvlc.learn.run_folder import restore_run_files
+
+    hydra_dir = tmp_path / "run" / ".hydra"
+    restore_run_files(hydra_dir, {"../../escaped.yaml": "x", "config.yaml": "seed: 1\n", "run.sh": "x"})
+    assert [p.name for p in tmp_path.rglob("*") if p.is_file()] == ["config.yaml"]
+
+
+def test_a_second_run_in_a_folder_that_holds_one_is_refused(tmp_path, stopped):
+    folder = tmp_path / "run"
+    hydra_dir = hydra_run_folder(folder)
+    train(compose_run(), folder, stop_after_frames=4, hydra_dir=hydra_dir)
+    before = {path: path.read_bytes() for path in folder.rglob("*") if path.is_file()}
+    (hydra_dir / "overrides.yaml").write_text("- seed=1\n")  # what Hydra writes for the second start
+    with pytest.raises(ConfigError, match="already holds a run .*metrics.csv.*resume="):
+        train(compose_run("seed=1"), folder, overrides=["seed=1"], hydra_dir=hydra_dir)
+    with pytest.raises(ConfigError, match="is not one of its checkpoints"):  # another run's checkpoint
+        train(compose_run(f"resume={stopped}"), folder, overrides=[f"resume={stopped}"], hydra_dir=hydra_dir)
+    assert {path: path.read_bytes() for path in folder.rglob("*") if path.is_file()} == before
+
+
+def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(tmp_path, monkeypatch, capsys):
+    import uavvlc.learn.experiment as trainer
+
+    original = trainer.evaluate
+
+    def signal_midway(policy, env, seed, should_stop=None):
+        calls = {"n": 0}
+
+        def policy_then_signal(td):
+            calls["n"] += 1
+            if should_stop is not None and calls["n"] == 3:  # the final evaluation, at its third step
+                signal.raise_signal(signal.SIGTERM)
+            return policy(td)
+
+        return original(policy_then_signal, env, seed, should_stop)
+
+    monkeypatch.setattr(trainer, "evaluate", signal_midway)
+    seen = []
+    # outside the trainer, this test's own handler: a SIGTERM that got past the trainer lands here
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
+    try:
+        status = run_cli("train", monkeypatch, *TINY, f"hydra.run.dir={tmp_path}")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert status == 128 + signal.SIGTERM and not seen
+    assert summary["stopped_by"] == "SIGTERM" and summary["final_eval"] is None and summary["frames"] == 8
+    assert summary["checkpoint"].endswith("final.pt")
+    assert checkpoint.load(tmp_path / "checkpoints" / "final.pt")["progress"]["frame"] == 8  # whole
+    assert "SIGTERM received during the final evaluation" in capsys.readouterr().out
+    monkeypatch.setattr(trainer, "evaluate", original)  # resumed in place, final.pt redoes the evaluation
+    final = tmp_path / "checkpoints" / "final.pt"
+    redone = train(compose_run(f"resume={final}"), tmp_path, overrides=[f"resume={final}"])
+    assert redone["stopped_by"] is None and redone["final_eval"] is not None and redone["frames"] == 8
+
+
+def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
+    from uavvlc.learn.update import Updater
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_signals(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            signal.raise_signal(signal.SIGTERM)
+            signal.raise_signal(signal.SIGINT)  # before the first is honoured
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_signals)
+    with pytest.raises(SystemExit) as exit_status:
+        train(compose_run("train.updates_per_decision=1", "train.checkpoint_every_frames=1"), tmp_path)
+    assert exit_status.value.code == 128 + signal.SIGINT
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["stopped_by"] == "SIGTERM, then SIGINT" and summary["final_eval"] is None
+    assert summary["checkpoint"].endswith("last.pt") and summary["frames"] == 1  # the last one written
+    assert checkpoint.load(summary["checkpoint"])["progress"]["frame"] == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+@pytest.mark.parametrize("rate", [2e9, 1e12, 1e300])
+def test_the_heuristic_meets_any_minimum_rate_the_config_accepts(rate):
+    from uavvlc.config import ScenarioConfig
+    from uavvlc.learn.evaluation import evaluate
+    from uavvlc.policies import CeilingPolicy, HeuristicPolicy
+
+    ScenarioConfig(min_user_rate=rate).validate()  # accepted
+    env = make_env(2, min_user_rate=rate, frames_per_episode=2, decisions_per_frame=5)
+    assert torch.isfinite(HeuristicPolicy(env).action(env.reset())).all()
+    for policy in (HeuristicPolicy(env), CeilingPolicy(env)):
+        metrics = evaluate(policy, env, 0)
+        assert metrics["outage"] == 1.0  # nobody can get such a rate: everyone in outage, no NaN
+
+
+def test_bad_resume_paths_and_hand_made_checkpoints_are_named(tmp_path, stopped):
+    saved = checkpoint.load(stopped)
+    cases = {"missing": (tmp_path / "nope.pt", "no such checkpoint file"), "folder": (tmp_path, "a folder")}
+    cases["empty"] = (tmp_path / "empty.pt", "not loadable")
+    (tmp_path / "empty.pt").write_bytes(b"")
+    for name, payload, message in (
+        ("no_config", {k: v for k, v in saved.items() if k != "config"}, "no run config"),
+        ("partial_config", saved | {"config": {"seed": 0}}, "its config is not a valid run config"),
+        ("no_buffer", {k: v for k, v in saved.items() if k != "buffer"}, "it has no buffer"),
+        ("bad_progress", saved | {"progress": {"frames": 4}}, "does not fit"),
+        ("mismatch", saved | {"config": _wider(saved["config"])}, "does not fit this run's networks"),
+    ):
+        torch.save(payload, tmp_path / f"{name}.pt")
+        cases[name] = (tmp_path / f"{name}.pt", message)
+    for name, (path, message) in cases.items():
+        with pytest.raises(checkpoint.CheckpointError, match=f"resume: {re.escape(str(path))}.*{message}"):
+            train(compose_run(f"resume={path}"), tmp_path / name, overrides=[f"resume={path}"])
+        assert not (tmp_path / name).exists(), name
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("seed=-1", "seed=-1: allowed an integer >= 0"),
+        ("train.eval_seed=-5", "train.eval_seed=-5: allowed an integer >= 0"),
+        ("train.device=gpu", "train.device='gpu': allowed cpu, cuda or cuda:N"),
+    ],
+)
+def test_negative_seeds_and_unknown_devices_are_refused_by_key(tmp_path, monkeypatch, override, message):
+    status = run_cli("train", monkeypatch, override, f"hydra.run.dir={tmp_path / 'run'}")
+    assert message in status and not (tmp_path / "run").exists()
+
+
+def test_a_device_this_machine_lacks_is_refused_by_key(tmp_path, monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)  # as on a machine without CUDA
+    with pytest.raises(ConfigError, match=r"train.device='cuda': allowed cpu: torch.cuda.is_available\(\) is False"):
+        train(compose_run("train.device=cuda"), tmp_path / "run")
+    status = run_cli("evaluate", monkeypatch, "device=cuda", f"hydra.run.dir={tmp_path / 'eval'}")
+    assert "device='cuda': allowed cpu" in status and not (tmp_path / "eval").exists()
+    assert "seed=-1: allowed" in run_cli("evaluate", monkeypatch, "seed=-1", f"hydra.run.dir={tmp_path / 'eval'}")
+
+
+def _wider(config: dict) -> dict:
+    """A checkpoint's config whose actor is wider than its weights."""
+    return config | {"train": config["train"] | {"actor_hidden": [32]}}
+
+
+def test_evaluate_names_a_checkpoint_it_cannot_use(tmp_path, monkeypatch, stopped):
+    saved = checkpoint.load(stopped)
+    (tmp_path / "empty.pt").write_bytes(b"")
+    (tmp_path / "cut.pt").write_bytes(stopped.read_bytes()[:5000])
+    torch.save(saved | {"config": _wider(saved["config"])}, tmp_path / "mismatch.pt")
+    torch.save(saved | {"config": {"seed": 0}}, tmp_path / "partial.pt")
+    expected = {"empty": "not loadable", "cut": "not loadable", "mismatch": "do not fit", "partial": "not a valid"}
+    for name, message in expected.items():
+        argv = [f"policy=checkpoint:{tmp_path / name}.pt", "envs=1", f"hydra.run.dir={tmp_path / 'eval'}"]
+        status = run_cli("evaluate", monkeypatch, *argv)
+        assert not (tmp_path / "eval").exists() and isinstance(status, str), status
+        assert f"{tmp_path / name}.pt" in status and message in status, status
+        assert "\n" not in status
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o002, 0o077])
+def test_checkpoints_and_summaries_respect_the_umask(tmp_path, umask):
+    from uavvlc.learn.run_folder import write_text_atomic
+
+    previous = os.umask(umask)
+    try:
+        checkpoint.save_atomic({"x": torch.zeros(1)}, tmp_path / "a.pt")
+        write_text_atomic(tmp_path / "summary.json", "{}")
+    finally:
+        os.umask(previous)
+    for name in ("a.pt", "summary.json"):
+        assert (tmp_path / name).stat().st_mode & 0o777 == 0o666 & ~umask, name
+
+
+def test_a_nan_ends_the_run_with_a_summary_naming_it(tmp_path, monkeypatch):
+    from uavvlc.learn.loss import MultiAgentDDPGLoss
+    from uavvlc.report.sweep import load_job
+
+    original, calls = MultiAgentDDPGLoss.critic_loss, {"n": 0}
+
+    def poisoned(self, batch):
+        out = original(self, batch)
+        calls["n"] += 1
+        if calls["n"] == 6:
+            out["loss_local_critic"] = out["loss_local_critic"] * float("nan")
+        return out
+
+    monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)
+    message = run_cli("train", monkeypatch, *TINY, f"hydra.run.dir={tmp_path}")  # one line, exit status 1
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["error"] == message and "loss_local_critic is nan" in message and "\n" not in message
+    assert summary["stopped_by"] is None and summary["checkpoint"].endswith("last_good.pt")
+    job = load_job(tmp_path)
+    assert job.status == "failed" and "loss_local_critic is nan" in job.note
+
+
+def test_the_steady_state_is_the_last_tenth_of_an_episodes_frames():
+    from uavvlc.learn.evaluation import summarize_episodes
+
+    # 20 frames of 2 decisions, 3 scenarios: the steady state is frames 19 and 20 (steps 36 to 39)
+    frames, per_frame, scenarios = 20, 2, 3
+    step = torch.arange(frames * per_frame, dtype=torch.float64)
+    values = step.unsqueeze(1) + torch.tensor([0.0, 10.0, 20.0], dtype=torch.float64)  # [steps, B]
+    out = summarize_episodes({"reward": values}, per_frame, frames)
+    assert out["steady_reward"] == pytest.approx(37.5 + 10.0)  # mean of steps 36..39, over the scenarios
+    assert out["steady_reward_sd"] == pytest.approx(10.0)
+    assert out["reward"] == pytest.approx(19.5 + 10.0) and out["scenarios"] == scenarios

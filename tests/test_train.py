@@ -101,7 +101,7 @@ def test_resume_equals_uninterrupted(tmp_path):
 
 
 def test_resume_from_missing_file_is_a_clear_error(tmp_path):
-    with pytest.raises(FileNotFoundError, match="resume="):
+    with pytest.raises(checkpoint.CheckpointError, match="resume: .*nope.pt: no such checkpoint file"):
         train(compose_run(f"resume={tmp_path / 'nope.pt'}"), tmp_path)
 
 

@@ -22,9 +22,11 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.config import CONF_DIR, ControlConfig, control_split, register_configs
+from uavvlc.learn.checkpoint import CheckpointError
+from uavvlc.learn.config import CONF_DIR, ControlConfig, control_split, device_problem, register_configs
 from uavvlc.learn.envs import with_control
 from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
+from uavvlc.learn.run_folder import discard_failed_start
 from uavvlc.policies import CHECKPOINT_PREFIX
 
 
@@ -69,6 +71,9 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
     ``overrides``: the command line's overrides (to tell which scenario keys were set explicitly).
     """
     problems = [f"envs={cfg.envs!r}: allowed an integer >= 1"] if cfg.envs < 1 else []
+    problems += [f"seed={cfg.seed!r}: allowed an integer >= 0"] if cfg.seed < 0 else []
+    device = device_problem(str(cfg.device))
+    problems += [f"device={cfg.device!r}: {device}"] if device else []
     if problems:
         raise ConfigError("invalid evaluate config:\n  " + "\n  ".join(problems))
     spec = str(cfg.policy)
@@ -132,7 +137,10 @@ def main(cfg: DictConfig) -> None:
     output_dir = cfg.output_dir or hydra_cfg.runtime.output_dir
     try:
         result = run_evaluation(cfg, output_dir, overrides=list(hydra_cfg.overrides.task))
-    except ConfigError as err:
+    except (ConfigError, CheckpointError) as err:  # bad input: one line naming it, no traceback
+        run_dir = Path(hydra_cfg.runtime.output_dir)  # and nothing new: Hydra's folder of this attempt goes
+        hydra_dir = run_dir / hydra_cfg.output_subdir if hydra_cfg.output_subdir else None
+        discard_failed_start(run_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
         raise SystemExit(str(err)) from None
     print(format_table(result))
     print(f"written: {Path(output_dir) / 'evaluation.json'}")

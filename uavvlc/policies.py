@@ -33,6 +33,9 @@ CHECKPOINT_PREFIX = "checkpoint:"
 POLICY_SPECS = ("random", "heuristic", "ceiling", f"{CHECKPOINT_PREFIX}PATH")
 # the random policy's stream is derived from its seed, away from the env's stream of the same seed
 _RANDOM_STREAM = 0x5DEECE66D
+# the heuristic's largest target SINR, e^40 ~ 2e17 (173 dB): finite in float32 with room, and far
+# beyond what any link reaches within a power budget (a link that needs more is infeasible either way)
+MAX_SINR_EXPONENT = 40.0
 
 
 class RandomPolicy:
@@ -197,7 +200,11 @@ class HeuristicPolicy:
     def target_sinr(self, association: torch.Tensor) -> torch.Tensor:
         """The SINR ``[B, F, M]`` each served link needs: its share of ``R_min`` (a CoMP user's links add)."""
         links_per_user = association.sum(-2, keepdim=True).clamp_min(1).to(self.env.dtype)
-        target = torch.expm1(self.rate_to_sinr_exponent * self.cfg.min_user_rate / links_per_user)
+        exponent = self.rate_to_sinr_exponent * self.cfg.min_user_rate / links_per_user
+        # an R_min no link can reach (any the config accepts, 1e12 b/s) would overflow to inf, and
+        # inf * an unserved link's 0 is NaN: capped at an SINR far beyond any power budget, such a
+        # link is infeasible and admission drops it (nobody admitted, everyone in outage)
+        target = torch.expm1(exponent.clamp(max=MAX_SINR_EXPONENT))
         return target * (1.0 + self.sinr_margin) * association
 
     def admit(self, required: torch.Tensor, association: torch.Tensor) -> torch.Tensor:

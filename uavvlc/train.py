@@ -16,17 +16,30 @@ from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError
 from uavvlc.learn import checkpoint
-from uavvlc.learn.checkpoint import CheckpointError
-from uavvlc.learn.config import CONF_DIR, RunConfig, register_configs
+from uavvlc.learn.checkpoint import CheckpointError, checkpoint_run_config
+from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, register_configs
 from uavvlc.learn.dashboard import check_logger_available
 from uavvlc.learn.experiment import Experiment
+from uavvlc.learn.guards import NonFiniteWeights, StopSignals
 from uavvlc.learn.run_config import resume_config, to_run_config
+from uavvlc.learn.run_folder import (
+    backed_up_run_files,
+    backup_run_files,
+    check_run_folder,
+    discard_failed_start,
+    read_run_files,
+    restore_run_files,
+    write_text_atomic,
+)
 from uavvlc.learn.summary import summary_line
+from uavvlc.learn.update import NonFiniteLoss
 
 register_configs()
 # submitit's warnings about a cluster without accounting (every job poll) are noise: see
 # conf/hydra/launcher/slurm.yaml; a user's own SUBMITIT_LOG_LEVEL wins
 os.environ.setdefault("SUBMITIT_LOG_LEVEL", "ERROR")
+# what a single run reports as one line (exit status 1) rather than a traceback: bad input, NaN
+ONE_LINE_ERRORS = (ConfigError, CheckpointError, NonFiniteLoss, NonFiniteWeights)
 
 
 def train(
@@ -39,41 +52,58 @@ def train(
     """Run one training job into ``output_dir``; returns its summary (also written as summary.json).
 
     With ``resume=PATH`` the run continues under its checkpoint's config: ``overrides`` (the
-    command line's) may change only what cannot change its numbers (``RESUME_ALLOWED``), and
-    nothing is written into the run folder before the checkpoint has loaded and matched.
-    ``hydra_dir``: the run's ``.hydra`` folder (kept in its checkpoints, restored on a resume).
+    command line's) may change only what cannot change its numbers (``RESUME_ALLOWED``). A folder
+    that holds a run is refused unless this run resumes it from one of its checkpoints. Nothing is
+    written into the run folder before the config is valid and the checkpoint has loaded and
+    matched; a failure until then puts the run's Hydra metadata back (``hydra_dir``: the run's
+    ``.hydra`` folder, kept in its checkpoints and in ``.hydra/original/``, see
+    :mod:`uavvlc.learn.run_folder`).
     ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
     """
+    out = Path(output_dir)
+    # from the start: a signal while the run is set up stops it at its first safe point (with a
+    # checkpoint and a summary) instead of killing it with half its files written
+    with StopSignals() as signals:
+        try:
+            experiment = prepared_experiment(cfg, out, stop_after_frames, overrides, hydra_dir, signals)
+        except BaseException:
+            restore_run_files(hydra_dir, backed_up_run_files(hydra_dir))  # Hydra rewrote them for this attempt
+            raise
+        backup_run_files(hydra_dir)  # the run starts: its own copy, for a failed attempt to put back
+        out.mkdir(parents=True, exist_ok=True)
+        # the resolved config, also outside Hydra (whole or not at all: the report reads it)
+        write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(OmegaConf.structured(experiment.run)))
+        return experiment.fit()
+
+
+def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir, signals) -> Experiment:
+    """The checked run (a resume's: its checkpoint loaded and matched), before anything is written."""
     run = to_run_config(cfg)
+    check_run_folder(out, run.resume)
     saved = None
     if run.resume:
-        saved = checkpoint.load(run.resume)
-        restore_run_files(hydra_dir, saved.get("run_files") or {})  # Hydra rewrote them for this attempt
-        run = resume_config(saved["config"], run, overrides)
+        saved = load_resume(run.resume)
+        # Hydra rewrote them for this attempt: the run's own, from the checkpoint (or the run's copy)
+        restore_run_files(hydra_dir, saved.get("run_files") or backed_up_run_files(hydra_dir))
+        run = resume_config(checkpoint_run_config(saved, f"resume: {run.resume}"), run, overrides)
     check_logger_available(run.logger.backend)
-    out = Path(output_dir)
-    experiment = Experiment(run, out, stop_after_frames=stop_after_frames, run_files=read_run_files(hydra_dir))
+    # whether this machine has the device: here, not in validate_run (checkpoints are read elsewhere too)
+    check_device("train.device", run.train.device)
+    files = read_run_files(hydra_dir)
+    experiment = Experiment(run, out, stop_after_frames=stop_after_frames, run_files=files, signals=signals)
     if saved is not None:
-        experiment.load_state_dict(saved)
-    out.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(OmegaConf.structured(run), out / "config.yaml")  # the resolved config, also outside Hydra
-    return experiment.fit()
+        try:
+            experiment.load_state_dict(saved)
+        except CheckpointError as err:
+            raise CheckpointError(f"resume: {run.resume}: {err}") from None
+    return experiment
 
 
-def read_run_files(hydra_dir: str | Path | None) -> dict[str, str]:
-    """The texts of a run's Hydra metadata (``.hydra/*.yaml``)."""
-    if hydra_dir is None or not Path(hydra_dir).is_dir():
-        return {}
-    return {path.name: path.read_text() for path in sorted(Path(hydra_dir).glob("*.yaml"))}
-
-
-def restore_run_files(hydra_dir: str | Path | None, files: dict[str, str]) -> None:
-    """Put back the original run's Hydra metadata (the report groups runs by its overrides)."""
-    if hydra_dir is None or not files:
-        return
-    Path(hydra_dir).mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (Path(hydra_dir) / name).write_text(text)
+def load_resume(path: str) -> dict:
+    try:
+        return checkpoint.load(path)
+    except CheckpointError as err:
+        raise CheckpointError(f"resume: {err}") from None
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
@@ -88,13 +118,20 @@ def main(cfg: DictConfig) -> float | None:
     hydra_cfg = HydraConfig.get()
     output_dir = Path(hydra_cfg.runtime.output_dir)
     hydra_dir = output_dir / hydra_cfg.output_subdir if hydra_cfg.output_subdir else None
+    single = hydra_cfg.mode != RunMode.MULTIRUN
     try:
         summary = train(cfg, output_dir, overrides=list(hydra_cfg.overrides.task), hydra_dir=hydra_dir)
+    except SystemExit:  # a second signal: out at once (summary.json says so once the run has begun)
+        if single:
+            discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
+        raise
     except Exception as err:
-        if hydra_cfg.mode != RunMode.MULTIRUN:
-            if isinstance(err, ConfigError | CheckpointError):
-                raise SystemExit(str(err)) from None
-            raise
+        if single:
+            if not isinstance(err, ONE_LINE_ERRORS):
+                raise
+            # a start that failed before writing anything leaves nothing new, not even Hydra's files
+            discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
+            raise SystemExit(str(err)) from None
         # in a sweep, one failed job must not stop or corrupt the others: record it and go on
         # (the report marks a job folder with error.txt and no summary.json as failed)
         (output_dir / "error.txt").write_text(traceback.format_exc())

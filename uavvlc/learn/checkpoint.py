@@ -9,6 +9,8 @@
   :class:`CheckpointError` before any of its code could run.
 - **Small**: the replay buffer is saved up to its filled length (see
   :func:`buffer_state` / :func:`load_buffer_state`).
+- **Shared**: written with the permissions the umask gives a new file (``mkstemp`` alone makes
+  them 0600: a colleague on a shared cluster file system could not read them).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict
+
+from uavvlc.learn.run_folder import current_umask
 
 
 class CheckpointError(RuntimeError):
@@ -38,6 +42,7 @@ def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
             torch.save(payload, handle)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~current_umask())  # what open() would have given a new file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -48,14 +53,16 @@ def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
 def load(path: str | Path) -> dict[str, Any]:
     """A checkpoint's payload, loaded with ``weights_only=True`` (no code runs)."""
     path = Path(path)
+    if path.is_dir():
+        raise CheckpointError(f"{path}: a folder, not a checkpoint file (its checkpoints are in checkpoints/*.pt)")
     if not path.is_file():
-        raise FileNotFoundError(f"resume={str(path)!r}: no such checkpoint file")
+        raise CheckpointError(f"{path}: no such checkpoint file")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError) as err:
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError) as err:  # OSError: a cut zip
         raise CheckpointError(
             f"{path}: not loadable as a uavvlc checkpoint with weights_only=True (tensors and plain "
-            f"containers only; a file that needs code to load is refused): {type(err).__name__}: {err}"
+            f"containers only; a file that needs code to load is refused): {type(err).__name__}: {one_line(err)}"
         ) from None
     if not isinstance(payload, dict) or "config" not in payload:
         raise CheckpointError(f"{path}: not a uavvlc checkpoint (no run config in it)")
@@ -84,15 +91,40 @@ def load_policy_and_loss(path: str | Path, device: str = "cpu"):
     """The trained loss module of a checkpoint (actor and critics), with its run config."""
     from uavvlc.learn.config import control_split
     from uavvlc.learn.envs import make_env
-    from uavvlc.learn.run_config import to_run_config
     from uavvlc.learn.update import build_loss
 
     saved = load(path)
-    run = to_run_config(saved["config"])
+    run = checkpoint_run_config(saved, path)
     env = make_env(run, batch_size=1, seed=0, device=device)
     loss = build_loss(env, run.algo, run.train, control_split(run.control, run.scenario))
-    loss.load_state_dict(saved["loss"])
+    if not isinstance(saved.get("loss"), dict):
+        raise CheckpointError(f"{path}: not a uavvlc checkpoint (no network weights in it)")
+    try:
+        loss.load_state_dict(saved["loss"])
+    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+        raise CheckpointError(f"{path}: its weights do not fit its own config's networks: {one_line(err)}") from None
     return loss, run
+
+
+def checkpoint_run_config(saved: dict[str, Any], path: str | Path):
+    """The checked :class:`RunConfig` a checkpoint was trained under (a CheckpointError names the file)."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from uavvlc.config import ConfigError
+    from uavvlc.learn.run_config import to_run_config
+
+    if not isinstance(saved.get("config"), dict):
+        raise CheckpointError(f"{path}: not a uavvlc checkpoint (no run config in it)")
+    try:
+        return to_run_config(saved["config"])
+    except (ConfigError, OmegaConfBaseException, TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: its config is not a valid run config: {one_line(err)}") from None
+
+
+def one_line(err: BaseException, limit: int = 400) -> str:
+    """An exception's message on one line (omegaconf's and torch's span several), cut at ``limit``."""
+    text = "; ".join(line.strip() for line in str(err).splitlines() if line.strip())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def load_policy(path: str | Path, device: str = "cpu"):

@@ -197,6 +197,7 @@ def validate_run(run: RunConfig) -> RunConfig:
     problems = non_finite_problems(run.algo, "algo.") + non_finite_problems(run.train, "train.")
     problems += non_finite_problems(run.design, "design.")
     rules = (
+        ("seed", run.seed >= 0, "an integer >= 0"),
         *_algo_rules(run.algo),
         *_train_rules(run.train),
         *_logger_rules(run.logger),
@@ -205,8 +206,9 @@ def validate_run(run: RunConfig) -> RunConfig:
     )
     for key, ok, allowed in rules:
         if not ok and not any(p.startswith(f"{key}=") for p in problems):
-            section, name = key.split(".", 1)
-            value = getattr(getattr(run, section), name)
+            value = run
+            for name in key.split("."):
+                value = getattr(value, name)
             problems.append(f"{key}={list(value) if isinstance(value, list | tuple) else value!r}: allowed {allowed}")
     if problems:
         raise ConfigError("invalid run config:\n  " + "\n  ".join(problems))
@@ -232,6 +234,8 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
     ]
     return rules + [
         ("train.init_random_decisions", hp.init_random_decisions >= 0, "an integer >= 0"),
+        ("train.eval_seed", hp.eval_seed >= 0, "an integer >= 0"),
+        ("train.device", device_problem(hp.device, check_available=False) is None, DEVICES),
         ("train.batch_size", hp.batch_size <= hp.buffer_size, f"at most train.buffer_size={hp.buffer_size}"),
         (
             "train.updates_per_decision",
@@ -251,6 +255,37 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
         ("train.actor_saturation_penalty", hp.actor_saturation_penalty >= 0, "a number >= 0 (0: off)"),
         ("train.threads", hp.threads >= 0, "an integer >= 0 (0: torch's default)"),
     ]
+
+
+DEVICES = "cpu, cuda or cuda:N"
+
+
+def device_problem(device: str, check_available: bool = True) -> str | None:
+    """Why torch cannot run on ``device`` (None: it can). ``check_available``: also whether this
+    machine has it (not for a checkpoint's config: a GPU run is evaluated on a CPU too)."""
+    import torch
+
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError, ValueError):
+        parsed = None
+    if parsed is None or parsed.type not in ("cpu", "cuda"):
+        return f"allowed {DEVICES}"
+    if parsed.type == "cpu" or not check_available:
+        return None
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    if count == 0:
+        return "allowed cpu: torch.cuda.is_available() is False on this machine"
+    if parsed.index is not None and parsed.index >= count:
+        return f"allowed cpu, cuda or cuda:0 to cuda:{count - 1} ({count} CUDA device(s) here)"
+    return None
+
+
+def check_device(key: str, device: str) -> None:
+    """A ConfigError naming ``key`` unless this machine can run torch on ``device``."""
+    problem = device_problem(device)
+    if problem:
+        raise ConfigError(f"{key}={device!r}: {problem}")
 
 
 def _control_rules(control: ControlConfig) -> list[tuple[str, bool, str]]:

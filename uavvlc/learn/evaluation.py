@@ -18,6 +18,7 @@ heuristic references and ``python -m uavvlc.evaluate`` all come through :func:`e
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -35,12 +36,17 @@ def steady_frames(frames_per_episode: int) -> int:
     return max(1, math.ceil(STEADY_FRACTION * frames_per_episode - 1e-9))
 
 
-def evaluate(policy, env, seed: int) -> dict[str, float]:
+class EvaluationStopped(RuntimeError):
+    """``should_stop`` said so (a signal): the evaluation was left at a step, and has no result."""
+
+
+def evaluate(policy, env, seed: int, should_stop: Callable[[], bool] | None = None) -> dict[str, float]:
     """One whole episode of ``policy`` on each of ``env``'s scenarios from a fixed seed.
 
     ``policy`` is any callable ``td -> td`` writing ``("agents", "action")``: a trained actor or a
     reference policy of :mod:`uavvlc.policies` (a random policy must own its generator). Torch's
-    global random state is left as it was.
+    global random state is left as it was. ``should_stop``, asked before every step, raises
+    :class:`EvaluationStopped` when it answers true (the trainer's final evaluation: a signal).
     """
     cfg = env.cfg
     steps = cfg.decisions_per_episode
@@ -51,7 +57,9 @@ def evaluate(policy, env, seed: int) -> dict[str, float]:
     try:
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             td = env.reset()
-            for _ in range(steps):
+            for step in range(steps):
+                if should_stop is not None and should_stop():
+                    raise EvaluationStopped(f"stopped at step {step} of {steps}")
                 td = env.step(policy(td)).get("next")
                 outputs.append(td.select(*(key for key, _ in ENV_METRICS.values())))
     finally:

@@ -28,11 +28,12 @@ from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.demonstrations import Demonstrator
 from uavvlc.learn.envs import make_env
-from uavvlc.learn.evaluation import evaluate
+from uavvlc.learn.evaluation import EvaluationStopped, evaluate
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.models import ACTION
 from uavvlc.learn.references import reference_evaluations
+from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
 from uavvlc.learn.transforms import AgentDone
@@ -49,6 +50,10 @@ class Progress:
     owed_updates: float = 0.0  # fractional updates carried to the next frame
 
 
+# what a checkpoint must hold for a resume (load_state_dict)
+CHECKPOINT_KEYS = ("loss", "updater", "buffer", "noise", "progress", "rows", "carrier", "env_rng", "torch_rng")
+
+
 class Experiment:
     """Env, networks, loss, exploration, collector, buffer and logging of one run."""
 
@@ -58,6 +63,7 @@ class Experiment:
         output_dir: str | Path,
         stop_after_frames: int | None = None,
         run_files: dict[str, str] | None = None,
+        signals: StopSignals | None = None,
     ):
         self.run, self.out = run, Path(output_dir)
         self.run_files = dict(run_files or {})  # the run's Hydra metadata (.hydra/*), kept in checkpoints
@@ -75,9 +81,10 @@ class Experiment:
         self._setup_exploration()
         self._setup_buffer()
         self.table = CsvTable(self.out / "metrics.csv")
-        self.signals = StopSignals()
+        self.signals = signals or StopSignals()  # uavvlc.train's, entered before the run is set up
         self.stopped_by: str | None = None  # a signal's name, or stop_after_frames
         self.update_time = 0.0
+        self.start: float | None = None  # when the training loop started (perf_counter)
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
         self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
 
@@ -145,19 +152,31 @@ class Experiment:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Continue exactly where ``state`` was taken (call before :meth:`fit`)."""
+        """Continue exactly where ``state`` was taken (call before :meth:`fit`); a checkpoint that
+        lacks a part or does not fit this run raises :class:`~uavvlc.learn.checkpoint.CheckpointError`
+        here, before anything is written."""
+        needed = [key for key in CHECKPOINT_KEYS if key not in state]
+        if self.demonstrations is not None and "demonstrations" not in state:
+            needed.append("demonstrations")
+        if needed:
+            raise checkpoint.CheckpointError(f"not a whole uavvlc checkpoint: it has no {', '.join(needed)}")
         try:
             self.loss.load_state_dict(state["loss"])
             self.updater.load_state_dict(state["updater"])
-        except (RuntimeError, KeyError, ValueError) as err:
-            raise checkpoint.CheckpointError(f"the checkpoint's networks do not fit this run's: {err}") from None
-        checkpoint.load_buffer_state(self.buffer, state["buffer"])
-        if self.demonstrations is not None:
-            checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
-        self.noise.load_state_dict(state["noise"])
-        self.run_files = dict(state.get("run_files") or {})
-        self.progress = Progress(**state["progress"])
-        self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
+            checkpoint.load_buffer_state(self.buffer, state["buffer"])
+            if self.demonstrations is not None:
+                checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
+            self.noise.load_state_dict(state["noise"])
+            self.progress = Progress(**state["progress"])
+            self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
+            TensorDict(state["carrier"], batch_size=self.env.batch_size)  # read by fit: checked now
+        except (RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError) as err:
+            raise checkpoint.CheckpointError(
+                f"the checkpoint does not fit this run's networks or buffers: {type(err).__name__}: "
+                f"{checkpoint.one_line(err)}"
+            ) from None
+        files = state.get("run_files")
+        self.run_files = dict(files) if isinstance(files, dict) and files else self.run_files
         self.resume_state = state
 
     def save(self, name: str) -> Path:
@@ -186,7 +205,33 @@ class Experiment:
 
     # -- the loop ------------------------------------------------------------------------------
     def fit(self) -> dict:
-        """Train to ``train.total_decisions``; returns the summary (also written as summary.json)."""
+        """Train to ``train.total_decisions``; returns the summary (also written as summary.json).
+
+        Every end writes ``summary.json`` saying how the run ended: done; stopped by a signal
+        (``stopped_by``; in training with ``last.pt``, in the final evaluation with ``final.pt``
+        whole and ``final_eval`` null; a second signal exits at once with the last checkpoint
+        written); non-finite numbers (``error``, then re-raised).
+        """
+        # the handlers stay through the final evaluation: SLURM's warning can land there too
+        with self.signals:
+            try:
+                final = self._train()
+                evaluations = self._final_evaluations(final)
+            except (NonFiniteLoss, NonFiniteWeights) as err:
+                good = self.out / "checkpoints" / "last_good.pt"
+                self._write_summary({}, good if good.is_file() else None, error=str(err))
+                raise
+            except SystemExit:  # the second signal: out at once, the summary saying so
+                if self.signals.second is None:
+                    raise
+                self.stopped_by = f"{self.signals.received}, then {self.signals.second}"
+                print(f"\n{self.stopped_by}: exited at once; the last checkpoint written: {self.last_verified}")
+                self._write_summary({}, self.last_verified)
+                raise
+        return self._write_summary(evaluations, final)
+
+    def _train(self) -> Path:
+        """The loop, to the end or a stop; returns the checkpoint it leaves (final.pt or last.pt)."""
         if self.resume_state is None:
             self._collect_demonstrations()
         self._setup_collector()
@@ -194,24 +239,25 @@ class Experiment:
         remaining = self.total_frames - self.progress.frame
         dashboard = make_dashboard(self.run, self.out)
         bar = ProgressBar(self.run.progress, remaining)
-        start = time.perf_counter()
+        self.start = start = time.perf_counter()
         try:
-            with self.signals:
-                for data in self.collector if remaining > 0 else []:
-                    row = self._train_on(data, start)
-                    self._log(row, dashboard, bar)
-                    if self._checkpoint_or_stop():
-                        break
-                final = self.out / "checkpoints" / ("last.pt" if self.stopped_by else "final.pt")
-                if not self.stopped_by:
-                    self.save("final.pt")
+            for data in self.collector if remaining > 0 else []:
+                row = self._train_on(data, start)
+                self._log(row, dashboard, bar)
+                if self._checkpoint_or_stop():
+                    return self.out / "checkpoints" / "last.pt"
+            return self.save("final.pt")
         finally:
             self.collector.shutdown()
             close_dashboard(dashboard, self.run.logger.backend)
             bar.close()
-        timing = {"elapsed_s": time.perf_counter() - start, "update_time_s": self.update_time}
-        summary = run_summary(self.table.rows, self._final_evaluations(), final, timing, self.stopped_by)
-        (self.out / "summary.json").write_text(json.dumps(summary, indent=2))
+
+    def _write_summary(self, evaluations: dict, final: Path | None, error: str | None = None) -> dict:
+        elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
+        timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
+        summary = run_summary(self.table.rows, evaluations, final, timing, self.stopped_by, error)
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.out / "summary.json", json.dumps(summary, indent=2))  # whole or not at all
         return summary
 
     def _collect_demonstrations(self) -> None:
@@ -321,10 +367,25 @@ class Experiment:
         done = min(1.0, frame / self.anneal_frames)
         return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * done
 
-    def _final_evaluations(self) -> dict:
+    def _final_evaluations(self, final: Path) -> dict:
         """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references
-        (heuristic, ceiling [D17], random on the agents' part)."""
+        (heuristic, ceiling [D17], random on the agents' part). A signal stops it at its next
+        step: no evaluation then (``final_eval`` null), the training and ``final.pt`` are whole."""
         if self.stopped_by:
             return {}
         env, seed = self.final_env, self.run.train.eval_seed
-        return {"final": evaluate(self.loss.actor_network, env, seed)} | reference_evaluations(env, self.split, seed)
+
+        def should_stop() -> bool:
+            return self.signals.stop_requested
+
+        try:
+            learned = evaluate(self.loss.actor_network, env, seed, should_stop)
+            return {"final": learned} | reference_evaluations(env, self.split, seed, should_stop)
+        except EvaluationStopped:
+            self.stopped_by = self.signals.received
+        print(
+            f"\n{self.stopped_by} received during the final evaluation: training is complete and {final} "
+            f'is whole; evaluate it with python -m uavvlc.evaluate "policy=checkpoint:{final}", or redo '
+            f"the final evaluation with python -m uavvlc.train \"resume='{final}'\" \"hydra.run.dir='{self.out}'\""
+        )
+        return {}

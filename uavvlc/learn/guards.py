@@ -2,8 +2,8 @@
 
 - :class:`StopSignals`: the first SIGINT, SIGTERM or SIGUSR2 (SLURM's warning before a time limit)
   asks the run to stop at the next safe point
-  (within one update: the updater checks between updates; a checkpoint is then written); a
-  second one exits at once (status ``128 + signal``).
+  (within one update: the updater checks between updates; a checkpoint is then written; in the
+  final evaluation: at its next step); a second one exits at once (status ``128 + signal``).
 - :func:`non_finite`: the names of the tensors holding NaN or infinity; the trainer checks its
   weights after every frame's updates and before every checkpoint, so that no checkpoint holds
   poisoned weights and ``last_good.pt`` is the last state whose weights were finite.
@@ -26,24 +26,39 @@ class NonFiniteWeights(RuntimeError):
 
 
 class StopSignals:
-    """A context in which SIGINT/SIGTERM ask the run to stop (the first) or exit it (the second)."""
+    """A context in which SIGINT/SIGTERM ask the run to stop (the first) or exit it (the second).
+
+    Re-entrant: entered again inside itself (the trainer's loop inside ``uavvlc.train.train``) it
+    keeps its handlers and what it received; the outermost exit restores the previous handlers.
+    """
 
     def __init__(self):
         self.received: str | None = None
         self.signum: int | None = None
+        self.second: str | None = None  # the signal that exited at once, if one did
         self.previous: dict = {}
+        self.depth = 0
 
     def __enter__(self) -> StopSignals:
-        self.previous = {sig: signal.signal(sig, self._handle) for sig in SIGNALS}
+        if self.depth == 0:
+            self.previous = {sig: signal.signal(sig, self._handle) for sig in SIGNALS}
+        self.depth += 1
         return self
 
     def __exit__(self, *exc) -> None:
+        self.depth = max(0, self.depth - 1)
+        if self.depth == 0:
+            self.restore()
+
+    def restore(self) -> None:
         for sig, handler in self.previous.items():
             signal.signal(sig, handler)
+        self.previous, self.depth = {}, 0
 
     def _handle(self, signum, _frame) -> None:
         if self.received is not None:  # the second signal: no more waiting for a safe point
-            self.__exit__()
+            self.second = signal.Signals(signum).name
+            self.restore()
             raise SystemExit(128 + signum)
         self.received, self.signum = signal.Signals(signum).name, signum
 

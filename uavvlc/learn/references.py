@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.envs import with_control
@@ -17,22 +17,25 @@ from uavvlc.learn.evaluation import evaluate
 from uavvlc.policies import REFERENCE_POLICIES, HeuristicPolicy, RandomPolicy
 
 
-def reference_evaluations(env, split, seed: int) -> dict[str, dict[str, float]]:
+def reference_evaluations(
+    env, split, seed: int, should_stop: Callable[[], bool] | None = None
+) -> dict[str, dict[str, float]]:
     """``{heuristic, ceiling, random}`` evaluations on ``env``'s scenarios from ``seed``.
 
     ``env`` is the env the learned policy acts in (a plain ``UavVlcEnv`` or one under transforms:
     then ``env.base_env`` is the plain one). The heuristic and the ceiling decide the whole action on
     the plain env; random draws the agents' part of the plain action under the partial control
-    ``split`` [D15] (raw commands, whatever design the agents' action has).
+    ``split`` [D15] (raw commands, whatever design the agents' action has). ``should_stop``: as
+    :func:`uavvlc.learn.evaluation.evaluate`'s.
     """
     plain = getattr(env, "base_env", env)
     out = {}
     for name, policy_class in REFERENCE_POLICIES.items():
         if policy_class is RandomPolicy:
             random_env = with_control(plain, split)
-            out[name] = evaluate(RandomPolicy(random_env, seed=seed), random_env, seed)
+            out[name] = evaluate(RandomPolicy(random_env, seed=seed), random_env, seed, should_stop)
         else:
-            out[name] = evaluate(policy_class(plain), plain, seed)
+            out[name] = evaluate(policy_class(plain), plain, seed, should_stop)
     return out
 
 

@@ -15,9 +15,18 @@ def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
     return sum(chosen) / len(chosen)
 
 
-def run_summary(rows: list[dict], evaluations: dict, checkpoint: Path, timing: dict, stopped: str | None) -> dict:
+def run_summary(
+    rows: list[dict],
+    evaluations: dict,
+    checkpoint: Path | None,
+    timing: dict,
+    stopped: str | None,
+    error: str | None = None,
+) -> dict:
     """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic``, ``ceiling`` (each an
-    :func:`uavvlc.learn.evaluation.evaluate` result, or None when the run stopped early)."""
+    :func:`uavvlc.learn.evaluation.evaluate` result, or None when the run stopped early); ``stopped``: the
+    signal that stopped it; ``error``: what ended it otherwise (non-finite numbers); ``checkpoint``:
+    the one it leaves (None: none was written)."""
     last = rows[-1] if rows else {}
     return {
         "frames": len(rows),
@@ -30,7 +39,8 @@ def run_summary(rows: list[dict], evaluations: dict, checkpoint: Path, timing: d
         "heuristic_policy_eval": evaluations.get("heuristic"),
         "ceiling_policy_eval": evaluations.get("ceiling"),
         "stopped_by": stopped,
-        "checkpoint": str(checkpoint),
+        "error": error,
+        "checkpoint": None if checkpoint is None else str(checkpoint),
         **timing,
     }
 
@@ -46,8 +56,11 @@ def summary_line(summary: dict) -> str:
         f"{number(summary['last_frames_reward'])}"
     )
     final = summary.get("final_eval")
+    if summary.get("error"):
+        return line + f"; ended by {summary['error']}"
     if final is None:
-        return line + f"; stopped by {summary.get('stopped_by')} before the final evaluation"
+        when = "during" if str(summary.get("checkpoint")).endswith("final.pt") else "before"  # final.pt: trained
+        return line + f"; stopped by {summary.get('stopped_by')} {when} the final evaluation"
     parts = []
     for label, key in (
         ("learned", "final_eval"),
