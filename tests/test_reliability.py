@@ -438,8 +438,9 @@ def test_bad_resume_paths_and_hand_made_checkpoints_are_named(tmp_path, stopped)
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("seed=-1", "seed=-1: allowed an integer >= 0"),
-        ("train.eval_seed=-5", "train.eval_seed=-5: allowed an integer >= 0"),
+        ("seed=-1", "seed=-1: allowed an integer in [0, 2**63)"),
+        ("train.eval_seed=-5", "train.eval_seed=-5: allowed an integer in [0, 2**63)"),
+        ("seed=9223372036854775808", "seed=9223372036854775808: allowed an integer in [0, 2**63)"),
         ("train.device=gpu", "train.device='gpu': allowed cpu, cuda or cuda:N"),
     ],
 )
@@ -454,7 +455,9 @@ def test_a_device_this_machine_lacks_is_refused_by_key(tmp_path, monkeypatch):
         train(compose_run("train.device=cuda"), tmp_path / "run")
     status = run_cli("evaluate", monkeypatch, "device=cuda", f"hydra.run.dir={tmp_path / 'eval'}")
     assert "device='cuda': allowed cpu" in status and not (tmp_path / "eval").exists()
-    assert "seed=-1: allowed" in run_cli("evaluate", monkeypatch, "seed=-1", f"hydra.run.dir={tmp_path / 'eval'}")
+    for seed in (-1, 2**63):
+        argv = [f"seed={seed}", f"hydra.run.dir={tmp_path / 'eval'}"]
+        assert f"seed={seed}: allowed an integer in [0, 2**63)" in run_cli("evaluate", monkeypatch, *argv)
 
 
 def _wider(config: dict) -> dict:

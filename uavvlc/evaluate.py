@@ -23,7 +23,15 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.checkpoint import CheckpointError
-from uavvlc.learn.config import CONF_DIR, ControlConfig, control_split, device_problem, register_configs
+from uavvlc.learn.config import (
+    CONF_DIR,
+    MAX_SEED,
+    SEEDS,
+    ControlConfig,
+    control_split,
+    device_problem,
+    register_configs,
+)
 from uavvlc.learn.envs import with_control
 from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
 from uavvlc.learn.run_folder import discard_failed_start
@@ -71,7 +79,7 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
     ``overrides``: the command line's overrides (to tell which scenario keys were set explicitly).
     """
     problems = [f"envs={cfg.envs!r}: allowed an integer >= 1"] if cfg.envs < 1 else []
-    problems += [f"seed={cfg.seed!r}: allowed an integer >= 0"] if cfg.seed < 0 else []
+    problems += [f"seed={cfg.seed!r}: allowed {SEEDS}"] if not 0 <= cfg.seed < MAX_SEED else []
     device = device_problem(str(cfg.device))
     problems += [f"device={cfg.device!r}: {device}"] if device else []
     if problems:

@@ -34,6 +34,8 @@ POSITIVE_TRAIN_INTEGERS = (
 )
 MAX_UPDATES_PER_DECISION = 64  # a frame of 8 scenarios x 10 decisions then owes at most 5,120 updates
 LOGGERS = ("csv", "wandb", "tensorboard")
+MAX_SEED = 2**63  # torch's generators take a signed 64-bit seed
+SEEDS = "an integer in [0, 2**63)"
 
 
 @dataclass
@@ -197,7 +199,7 @@ def validate_run(run: RunConfig) -> RunConfig:
     problems = non_finite_problems(run.algo, "algo.") + non_finite_problems(run.train, "train.")
     problems += non_finite_problems(run.design, "design.")
     rules = (
-        ("seed", run.seed >= 0, "an integer >= 0"),
+        ("seed", 0 <= run.seed < MAX_SEED, SEEDS),
         *_algo_rules(run.algo),
         *_train_rules(run.train),
         *_logger_rules(run.logger),
@@ -234,7 +236,7 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
     ]
     return rules + [
         ("train.init_random_decisions", hp.init_random_decisions >= 0, "an integer >= 0"),
-        ("train.eval_seed", hp.eval_seed >= 0, "an integer >= 0"),
+        ("train.eval_seed", 0 <= hp.eval_seed < MAX_SEED, SEEDS),
         ("train.device", device_problem(hp.device, check_available=False) is None, DEVICES),
         ("train.batch_size", hp.batch_size <= hp.buffer_size, f"at most train.buffer_size={hp.buffer_size}"),
         (

@@ -48,7 +48,7 @@ def unknown_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> list
 RESUME_ALLOWED = ("resume", "progress", "train.threads", "logger.")
 
 
-def resume_config(saved_config: dict, run: RunConfig, overrides: list[str] | None) -> RunConfig:
+def resume_config(saved_config: dict | RunConfig, run: RunConfig, overrides: list[str] | None) -> RunConfig:
     """The config a resumed run continues under: the checkpoint's, with the allowed overrides of ``run``.
 
     ``overrides``: the command line's (Hydra's task overrides); their keys must not change a
