@@ -516,8 +516,8 @@ DAMAGES = {
         "summary.json: final_eval holds values that are not numbers (steady_reward)",
     ),
     "no_metric": (
-        lambda job: _edit_summary(job, lambda s: s["final_eval"].pop("steady_outage")),
-        "summary.json: final_eval has no steady_outage",
+        lambda job: _edit_summary(job, lambda s: s["final_eval"].pop("steady_reward")),
+        "summary.json: final_eval has no steady_reward",
     ),
     "config": (lambda job: (job / "config.yaml").write_text("scenario: [\n"), "config.yaml: unreadable YAML"),
     "overrides": (

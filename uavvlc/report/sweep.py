@@ -343,7 +343,9 @@ def _status_of(summary: dict, curves: dict, config: dict | None) -> tuple[str, s
             stop = summary["stopped_by"]
             return "incomplete", f"stopped by {stop} during the final evaluation ({summary['checkpoint']} is whole)"
         raise MalformedFile("summary.json: final_eval is null in a run that was not stopped")
-    needed = [f"{p}{m}" for m in TABLE_METRICS for p in ("", "steady_") if f"{p}{m}" not in summary["final_eval"]]
+    # the primary metric, which every table, claim and the ladder read (a run's other metrics may
+    # be absent: each table then counts the runs that have it)
+    needed = [key for key in ("reward", "steady_reward") if key not in summary["final_eval"]]
     if needed:
         raise MalformedFile(f"summary.json: final_eval has no {', '.join(needed)}")
     rows = len(next(iter(curves.values()))) if curves else None
