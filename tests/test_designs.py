@@ -110,3 +110,14 @@ def test_demonstrator_writes_the_heuristics_target_as_its_waypoint_command():
     heuristic = HeuristicPolicy(env)
     target = heuristic.cluster_targets(td["state", "uav_position"], td["state", "user_position"])
     torch.testing.assert_close(WaypointMotion(env, "users", 25.0).target(td, action), target)
+
+
+def test_cone_waypoint_offsets_are_in_cone_radii_at_the_target_altitude():
+    env, td = one_uav_one_user()
+    waypoint = WaypointMotion(env, "cone", 25.0)
+    command = torch.tensor([[[0.5, -0.5, -0.5]]])  # altitude 5 + 95 * 0.25 = 28.75 m
+    altitude = 5.0 + 95.0 * 0.25
+    radius = altitude * math.tan(math.radians(60.0))
+    target = waypoint.target(td, command)
+    torch.testing.assert_close(target, torch.tensor([[[35.0 + 0.5 * radius, 25.0 - 0.5 * radius, altitude]]]))
+    torch.testing.assert_close(waypoint.command(td, target), command)

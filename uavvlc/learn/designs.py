@@ -5,7 +5,10 @@
   offset from the UAV (``waypoint_range`` m per unit, the altitude clipped to the allowed range);
   ``users``, an offset from the UAV's cluster of users (the heuristic's balanced k-means centroid,
   ``waypoint_range`` m per unit) horizontally and an altitude in ``[z_min, z_max]`` (``-1`` to
-  ``+1``). The choice becomes short-horizon: where to hover, not how to accelerate.
+  ``+1``); ``cone``, as ``users`` but the horizontal offset in units of the cone's ground radius
+  at the target altitude (``z tan psi_c``), so that ``|u_xy| < 1`` keeps the cluster's centre in
+  the UAV's view at any altitude. The choice becomes short-horizon: where to hover, not how to
+  accelerate.
 - :class:`RelativeFeatures` (``design.relative_features``): each user's offset from each UAV
   (horizontal, over the disk's diameter) and how far outside the UAV's cone it is (the horizontal
   distance over the cone's radius at the UAV's altitude, minus 1, clipped to ``[-1, 1]``: above 0
@@ -28,6 +31,7 @@ from torchrl.envs import Transform
 from uavvlc.policies import ACTION, HeuristicPolicy
 
 OBSERVATION = ("agents", "observation")
+ANCHORS = ("uav", "users", "cone")  # what a waypoint is relative to (docs/training.md, "Designs")
 
 
 class WaypointMotion(Transform):
@@ -35,22 +39,26 @@ class WaypointMotion(Transform):
 
     def __init__(self, env, anchor: str, waypoint_range: float):
         super().__init__()
-        if anchor not in ("uav", "users"):
-            raise ValueError(f"design.waypoint={anchor!r}: allowed 'uav' or 'users' (or 'none': no transform)")
+        if anchor not in ANCHORS:
+            raise ValueError(f"design.waypoint={anchor!r}: allowed one of {list(ANCHORS)} (or 'none': no transform)")
         self.cfg, self.anchor, self.range = env.cfg, anchor, float(waypoint_range)
         self.controller = HeuristicPolicy(env)
+        self.tan_fov = math.tan(math.radians(env.cfg.channel.field_of_view_deg))
 
     def target(self, td: TensorDictBase, command: torch.Tensor) -> torch.Tensor:
         """The hover target ``[B, F, 3]`` of the waypoint command ``[B, F, 3]`` in the state of ``td``."""
         cfg = self.cfg
         uav = td.get(("state", "uav_position"))
         if self.anchor == "uav":
-            target = uav + self.range * command
-        else:
-            centre = self.controller.cluster_targets(uav, td.get(("state", "user_position")))[..., :2]
-            altitude = cfg.altitude_min + (cfg.altitude_max - cfg.altitude_min) * (command[..., 2:] + 1.0) / 2.0
-            target = torch.cat([centre + self.range * command[..., :2], altitude], dim=-1)
-        return self.confined(target)
+            return self.confined(uav + self.range * command)
+        centre = self.controller.cluster_targets(uav, td.get(("state", "user_position")))[..., :2]
+        altitude = cfg.altitude_min + (cfg.altitude_max - cfg.altitude_min) * (command[..., 2:] + 1.0) / 2.0
+        return self.confined(torch.cat([centre + self.horizontal_unit(altitude) * command[..., :2], altitude], -1))
+
+    def horizontal_unit(self, altitude: torch.Tensor) -> torch.Tensor | float:
+        """Metres per unit of the horizontal command: ``waypoint_range`` (``users``), or the cone's
+        ground radius at the target altitude (``cone``: ``|u_xy| < 1`` keeps the cluster's centre in view)."""
+        return altitude * self.tan_fov if self.anchor == "cone" else self.range
 
     def confined(self, target: torch.Tensor) -> torch.Tensor:
         """``target`` put inside the disk and the altitude range (where the UAV can hover)."""
@@ -68,7 +76,7 @@ class WaypointMotion(Transform):
         if self.anchor == "uav":
             return ((target - uav) / self.range).clamp(-1.0, 1.0)
         centre = self.controller.cluster_targets(uav, td.get(("state", "user_position")))[..., :2]
-        horizontal = (target[..., :2] - centre) / self.range
+        horizontal = (target[..., :2] - centre) / self.horizontal_unit(target[..., 2:])
         altitude = 2.0 * (target[..., 2:] - cfg.altitude_min) / (cfg.altitude_max - cfg.altitude_min) - 1.0
         return torch.cat([horizontal, altitude], dim=-1).clamp(-1.0, 1.0)
 
