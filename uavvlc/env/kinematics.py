@@ -19,6 +19,7 @@ import math
 import torch
 
 from uavvlc.config import ScenarioConfig
+from uavvlc.env import streams
 
 # relative margin of the rim pre-test: far above the rounding of a squared distance (~1e-7
 # relative in float32), so every point with ||xy - centre|| > radius is flagged
@@ -96,20 +97,18 @@ def reflect_users(
     return position, velocity
 
 
-def redraw_user_velocity(
-    cfg: ScenarioConfig, velocity: torch.Tensor, generator: torch.Generator | None
-) -> torch.Tensor:
+def redraw_user_velocity(cfg: ScenarioConfig, velocity: torch.Tensor, generator) -> torch.Tensor:
     """The frame-start velocity draw of the user-mobility model [D4]; horizontal, per-axis clipped."""
     vmax = cfg.user_max_velocity_axis
     if cfg.user_mobility == "static":
         return torch.zeros_like(velocity)
     shape = (*velocity.shape[:-1], 2)
     if cfg.user_mobility == "random_walk":
-        draw = torch.rand(shape, generator=generator, dtype=velocity.dtype, device=velocity.device)
+        draw = streams.rand(generator, shape, dtype=velocity.dtype, device=velocity.device)
         horizontal = (2.0 * draw - 1.0) * vmax
     else:  # gauss_markov
         memory = cfg.gauss_markov_memory
-        noise = torch.randn(shape, generator=generator, dtype=velocity.dtype, device=velocity.device)
+        noise = streams.randn(generator, shape, dtype=velocity.dtype, device=velocity.device)
         horizontal = memory * velocity[..., :2] + math.sqrt(1.0 - memory**2) * cfg.gauss_markov_sigma * noise
         horizontal = horizontal.clamp(-vmax, vmax)
     return torch.cat([horizontal, torch.zeros_like(velocity[..., 2:])], dim=-1)
@@ -117,7 +116,7 @@ def redraw_user_velocity(
 
 def uniform_in_disk(cfg: ScenarioConfig, shape: tuple[int, ...], generator, dtype, device) -> torch.Tensor:
     """Points ``[*shape, 2]`` uniform over the disk's area."""
-    u = torch.rand((*shape, 2), generator=generator, dtype=dtype, device=device)
+    u = streams.rand(generator, (*shape, 2), dtype=dtype, device=device)
     radius = cfg.area_radius * u[..., 0].sqrt()
     angle = 2.0 * math.pi * u[..., 1]
     x = cfg.area_center_x + radius * torch.cos(angle)

@@ -7,6 +7,7 @@ import math
 import torch
 
 from uavvlc.config import ScenarioConfig
+from uavvlc.env import streams
 from uavvlc.env.kinematics import uniform_in_disk
 
 STATE_KEYS = ("uav_position", "uav_velocity", "uav_acceleration", "user_position", "user_velocity", "slot")
@@ -14,11 +15,14 @@ STATE_KEYS = ("uav_position", "uav_velocity", "uav_acceleration", "user_position
 RANGE_TOLERANCE = 1e-6
 
 
-def random_state(cfg: ScenarioConfig, batch: int, rng: torch.Generator, dtype, device) -> dict[str, torch.Tensor]:
-    """A fresh start for every scenario: users and UAVs uniform over the disk, at rest (SPEC 2)."""
+def random_state(cfg: ScenarioConfig, batch: int, rng, dtype, device) -> dict[str, torch.Tensor]:
+    """A fresh start for every scenario: users and UAVs uniform over the disk, at rest (SPEC 2).
+
+    ``rng``: a ``torch.Generator``, or a :class:`~uavvlc.env.streams.BlockGenerator` (block by block).
+    """
     F, M = cfg.num_uavs, cfg.num_users
     uav_xy = uniform_in_disk(cfg, (batch, F), rng, dtype, device)
-    altitude = torch.rand((batch, F, 1), generator=rng, dtype=dtype, device=device)
+    altitude = streams.rand(rng, (batch, F, 1), dtype=dtype, device=device)
     altitude = cfg.altitude_min + (cfg.altitude_max - cfg.altitude_min) * altitude
     user_xy = uniform_in_disk(cfg, (batch, M), rng, dtype, device)
     zeros_uav = torch.zeros((batch, F, 3), dtype=dtype, device=device)

@@ -25,6 +25,7 @@ from uavvlc.env.layout import batch_first, batch_last
 from uavvlc.env.observation import ObservationMap
 from uavvlc.env.specs import AGENT_INFO_KEYS, DONE_FLAGS, GROUP, LINK_INFO_KEYS, SCALAR_INFO_KEYS, make_specs
 from uavvlc.env.state import STATE_KEYS, random_state, state_problems
+from uavvlc.env.streams import BlockGenerator
 
 
 class UavVlcEnv(EnvBase):
@@ -49,7 +50,7 @@ class UavVlcEnv(EnvBase):
         scenario: ScenarioConfig | dict | None = None,
         batch_size: int | Sequence[int] = 1,
         device: str | torch.device = "cpu",
-        seed: int | None = None,
+        seed: int | Sequence[int] | None = None,
     ):
         cfg = ScenarioConfig.from_node(scenario if scenario is not None else {})
         if isinstance(batch_size, int):
@@ -65,11 +66,17 @@ class UavVlcEnv(EnvBase):
         self.observation_spec, self.state_spec = specs.observation, specs.state
         self.action_spec, self.reward_spec, self.done_spec = specs.action, specs.reward, specs.done
         self.last_output: TensorDictBase | None = None  # what render() draws
+        # where rand_action draws: None, torch's global generator (TorchRL's convention); a
+        # BlockGenerator, block k of the batch from its generator k (a batched run's seeds)
+        self.action_generator: BlockGenerator | None = None
         self.rng = torch.Generator(device=self.device)
         if seed is None:
             self.rng.seed()
-        else:
+        elif isinstance(seed, int):
             self.set_seed(seed)
+        else:  # one stream per block of the batch: block k as an env of its own seeded seed[k]
+            self.rng = BlockGenerator.seeded(seed, self.device)
+            self.rng.block_shape(batch_size)  # the blocks must be equal: a clear error here
 
     # multi-agent conventions of TorchRL (VmasEnv, PettingZooEnv) ---------------------------------
     @property
@@ -95,6 +102,9 @@ class UavVlcEnv(EnvBase):
         return layout_of(self.cfg)
 
     def _set_seed(self, seed: int | None) -> None:
+        if isinstance(self.rng, BlockGenerator):  # every block from seed: the same scenarios in each
+            self.rng = BlockGenerator.seeded([int(seed or 0)] * self.rng.blocks, self.device)
+            return
         self.rng = torch.Generator(device=self.device)
         self.rng.manual_seed(int(seed) if seed is not None else 0)
 
@@ -228,9 +238,16 @@ class UavVlcEnv(EnvBase):
         tensors, then re-checks the bounds; for the [-1, 1] box that is ``u * 2 - 1``, which cannot
         leave it. (tests/test_env_layout.py checks the draws are TorchRL's.)
         """
-        (B,), F = self.batch_size, self.cfg.num_uavs
-        action = torch.empty((B, F, self.cfg.action_dim), dtype=self.dtype, device=self.device).uniform_()
-        action.mul_(ACTION_HIGH - ACTION_LOW).add_(ACTION_LOW)
+        (B,) = self.batch_size
+        if self.action_generator is None:
+            action = self._uniform_action(B)
+        else:  # block k from its stream (a batched run: each seed's random actions its own)
+            blocks = self.action_generator
+            parts = []
+            for block in range(blocks.blocks):
+                with blocks.as_global(block):
+                    parts.append(self._uniform_action(B // blocks.blocks))
+            action = torch.cat(parts)
         draw = TensorDict({(GROUP, "action"): action}, batch_size=self.batch_size, device=self.device)
         if tensordict is None:
             return draw
@@ -255,6 +272,12 @@ class UavVlcEnv(EnvBase):
         return draw(self.cfg, source, **kwargs)
 
     # helpers ----------------------------------------------------------------------------------
+    def _uniform_action(self, batch: int) -> torch.Tensor:
+        """``[batch, F, 3 + 2M]`` uniform in [-1, 1] from torch's global generator."""
+        shape = (batch, self.cfg.num_uavs, self.cfg.action_dim)
+        action = torch.empty(shape, dtype=self.dtype, device=self.device).uniform_()
+        return action.mul_(ACTION_HIGH - ACTION_LOW).add_(ACTION_LOW)
+
     def _checked_action(self, action: torch.Tensor) -> torch.Tensor:
         expected = (self.cfg.num_uavs, self.cfg.action_dim)
         if action.shape[-2:] != expected:

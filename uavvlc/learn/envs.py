@@ -7,6 +7,7 @@ acts in the env it was trained in.
 
 from __future__ import annotations
 
+import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Compose, EnvBase, TransformedEnv
 
@@ -21,11 +22,21 @@ class ControlledEnv(TransformedEnv):
 
     ``UavVlcEnv`` has a faster ``rand_action`` of its own, which TorchRL's ``TransformedEnv``
     refuses once a transform changes the action spec; the random draws here (a collector's
-    ``init_random_frames``) come from the agents' action spec, TorchRL's ``EnvBase.rand_action``.
+    ``init_random_frames``) come from the agents' action spec, TorchRL's ``EnvBase.rand_action``
+    (a batched run's: block k of the batch from seed k's stream, the env's ``action_generator``).
     """
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
-        return EnvBase.rand_action(self, tensordict)
+        blocks = self.base_env.action_generator
+        if blocks is None:
+            return EnvBase.rand_action(self, tensordict)
+        spec, size = self.full_action_spec, self.batch_size[0] // blocks.blocks
+        parts = []
+        for block in range(blocks.blocks):
+            with blocks.as_global(block):
+                parts.append(spec[block * size : (block + 1) * size].rand())
+        draw = torch.cat(parts)
+        return draw if tensordict is None else tensordict.update(draw)
 
 
 def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
@@ -47,7 +58,8 @@ def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
     return ControlledEnv(env, transforms[0] if len(transforms) == 1 else Compose(*transforms))
 
 
-def make_env(run, batch_size: int, seed: int | None, device: str | None = None):
-    """The env a run's agents act in: its scenario, under its partial control [D15] and designs."""
+def make_env(run, batch_size: int, seed: int | list[int] | None, device: str | None = None):
+    """The env a run's agents act in: its scenario, under its partial control [D15] and designs
+    (``seed`` a list: a batched run's, one random stream per block of the batch)."""
     env = UavVlcEnv(run.scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
     return with_control(env, control_split(run.control, run.scenario), run.design)

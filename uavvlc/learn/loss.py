@@ -23,9 +23,14 @@ design detaches the global term); critic parameters are detached in the actor lo
 
 The hot path works on plain tensors in the networks' member-first layout ``[F, n, ...]``
 (:mod:`uavvlc.learn.stacked`): no TensorDict is built per network call and no parameters are
-swapped. Target networks are copies of the online networks (``_target_*``, hidden from
-``parameters()`` as TorchRL hides its target parameters), moved by :class:`SoftTargetUpdate`; the
-TD(0) return comes from TorchRL's value estimator (``make_value_estimator``).
+swapped. A batched run's loss (``train.seeds = S``, networks of ``S`` stacked seeds) reads batches
+``[S, n]``, seed k's transitions in row k: member-first tensors are ``[S F, n, ...]``, every mean is
+taken per seed, and the losses are ``[S]`` (their sum is what is differentiated: seed k's weights
+get exactly seed k's gradient). A batch ``[n]`` is one seed's, and its losses are scalars.
+
+Target networks are copies of the online networks (``_target_*``, hidden from ``parameters()`` as
+TorchRL hides its target parameters), moved by :class:`SoftTargetUpdate`; the TD(0) return comes
+from TorchRL's value estimator (``make_value_estimator``).
 """
 
 from __future__ import annotations
@@ -43,7 +48,14 @@ from torchrl.objectives.value import TD0Estimator
 
 from uavvlc.env.actions import ControlSplit
 from uavvlc.learn.config import AlgoConfig
-from uavvlc.learn.stacked import joint_input, per_agent_input, substituted_joint_input
+from uavvlc.learn.stacked import (
+    batch_first,
+    joint_input,
+    per_agent_input,
+    seed_input,
+    substituted_joint_input,
+)
+from uavvlc.learn.stacked import member_first as to_member_first
 
 
 class MultiAgentDDPGLoss(LossModule):
@@ -88,9 +100,14 @@ class MultiAgentDDPGLoss(LossModule):
         split: ControlSplit | None = None,
         bc_weight: float = 0.0,
         n_step: int = 1,
+        noise_generator=None,
     ):
         super().__init__()
         self.algo = algo
+        self.seeds = actor[0].module.seeds  # independent runs stacked in the networks (train.seeds)
+        # where TD3's target smoothing draws: torch's global generator (None), or per seed (a
+        # uavvlc.env.streams.BlockGenerator of the seeds' streams, blocks on dim 0)
+        self.noise_generator = noise_generator
         self.bc_weight = float(bc_weight)
         self.n_step = int(n_step)  # > 1: the batch holds n-step rewards and steps_to_next_obs (learn/nstep.py)
         # which part of the executed action the actors choose [D15]; None: all of it
@@ -174,65 +191,92 @@ class MultiAgentDDPGLoss(LossModule):
         )
 
     # -- the networks on tensors (member-first outputs [F, n, ...]) --------------------------------
+    def seeded(self, batch: TensorDictBase, key: NestedKey) -> torch.Tensor:
+        """``batch[key]`` with the seed dim first: ``[S, n, ...]`` (a batch ``[n]`` is one seed's)."""
+        value = batch.get(key)
+        return value if batch.batch_dims == 2 else value.unsqueeze(0)
+
     def policy(self, obs: torch.Tensor, target: bool = False) -> torch.Tensor:
-        """Actions ``[F, n, A]`` of the (target) actors for observations ``[n, F, O]``."""
+        """Actions ``[S F, n, A]`` of the (target) actors for observations ``[S, n, F, O]``."""
         return (self.target_nets if target else self.nets)["actor"].forward_member_first(obs).tanh()
 
     def executed(self, batch: TensorDictBase, agents: torch.Tensor, nested: tuple = (), member_first=False):
         """The executed action: the agents' part ``agents`` completed by the heuristic's action
-        stored at ``(*nested, heuristic_action)`` (``[n, F, A]``; ``member_first``: ``[F, n, A]``
+        stored at ``(*nested, heuristic_action)`` (``[S, n, F, A]``; ``member_first``: ``[S F, n, A]``
         as ``agents`` is). Under full control, ``agents`` itself."""
         if self.split is None:
             return agents
-        heuristic = batch.get((*nested, self.tensor_keys.heuristic_action))
-        return self.split.merge(heuristic.transpose(0, 1) if member_first else heuristic, agents)
+        heuristic = self.seeded(batch, (*nested, self.tensor_keys.heuristic_action))  # [S, n, F, A]
+        if member_first:
+            heuristic = to_member_first(heuristic)
+        elif agents.dim() == 3:  # one seed's [n, F, A], without the seed dim
+            heuristic = heuristic[0]
+        return self.split.merge(heuristic, agents)
 
     def local_value(
         self, obs, action_mf, target: bool = False, detach: bool = False, twin: bool = False
     ) -> torch.Tensor:
-        """``Q_f`` ``[F, n, 1]`` (``twin``: ``Q_f2``) at observations ``[n, F, O]`` and member-first
-        actions ``[F, n, A]``."""
+        """``Q_f`` ``[S F, n, 1]`` (``twin``: ``Q_f2``) at observations ``[S, n, F, O]`` and
+        member-first actions ``[S F, n, A]``."""
         net = (self.target_nets if target else self.nets)["local_critic_twin" if twin else "local_critic"]
+        obs = obs if obs.dim() == 4 else obs.unsqueeze(0)
         if self.algo.critic == "decentralized":
             return net.net(per_agent_input(obs, action_mf), detach=detach)
-        value = net.net(joint_input(obs, action_mf.transpose(0, 1)), detach=detach)  # [members, n, 1]
-        return value.expand(obs.shape[1], *value.shape[1:])
+        per_seed = net.net.members // self.seeds  # F (centralized) or 1 (ddpg's joint critic)
+        joint = joint_input(obs, batch_first(action_mf, self.seeds))  # [S, n, F (O + A)]
+        value = net.net(seed_input(joint, per_seed), detach=detach)  # [S per_seed, n, 1]
+        if per_seed == obs.shape[-2]:
+            return value
+        return value.unsqueeze(1).expand(self.seeds, obs.shape[-2], *value.shape[1:]).flatten(0, 1)
 
     def global_value(self, obs, action, target: bool = False) -> torch.Tensor:
-        """Both twins ``[2, n, 1]`` at observations and batch-first actions ``[n, F, A]``."""
-        return (self.target_nets if target else self.nets)["global_critic"].net(joint_input(obs, action))
+        """Both twins ``[S, 2, n, 1]`` at observations and batch-first actions ``[S, n, F, A]``
+        (one seed's ``[n, F, *]``: ``[2, n, 1]``)."""
+        net = (self.target_nets if target else self.nets)["global_critic"].net
+        if obs.dim() == 3:
+            return net(joint_input(obs, action))
+        return net(seed_input(joint_input(obs, action), 2)).unflatten(0, (self.seeds, 2))
 
     # -- losses -----------------------------------------------------------------------------------
     @torch.no_grad()
     def critic_targets(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """TD(0) targets: ``local`` ``[n, F, 1]`` (DDPG) and ``global`` ``[n, 1]`` (TD3)."""
+        """TD(0) targets, shaped as the batch's rewards: ``local`` ``[(S,) n, F, 1]`` (DDPG) and
+        ``global`` ``[(S,) n, 1]`` (TD3)."""
         keys = self.tensor_keys
-        next_obs = batch.get(("next", keys.observation))
-        next_action = self.policy(next_obs, target=True)  # [F, n, A] (the agents' part)
+        next_obs = self.seeded(batch, ("next", keys.observation))
+        next_action = self.policy(next_obs, target=True)  # [S F, n, A] (the agents' part)
         if self.has_local_twin:  # TD3's target for the per-agent twins (the noise on the agents' part)
             smoothed = self.executed(batch, self.smoothed(next_action), ("next",), member_first=True)
             local_next = torch.minimum(
                 self.local_value(next_obs, smoothed, target=True),
                 self.local_value(next_obs, smoothed, target=True, twin=True),
-            ).transpose(0, 1)  # [n, F, 1]
+            )
         else:
             executed = self.executed(batch, next_action, ("next",), member_first=True)
-            local_next = self.local_value(next_obs, executed, target=True).transpose(0, 1)  # [n, F, 1]
+            local_next = self.local_value(next_obs, executed, target=True)
+        local_next = self._as_batch(batch, batch_first(local_next, self.seeds))  # [(S,) n, F, 1]
         targets = {
             "local": self._value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
         }
         if self.has_global:
             # the noise is drawn batch-first, as the actions are stored
-            smoothed = self.executed(batch, self.smoothed(next_action.transpose(0, 1)), ("next",))  # [n, F, A]
-            global_next = self.global_value(next_obs, smoothed, target=True).amin(0)  # [n, 1]
-            targets["global"] = self.global_value_estimator.value_estimate(batch, next_value=global_next)
+            smoothed = self.executed(batch, self.smoothed(batch_first(next_action, self.seeds)), ("next",))
+            global_next = self.global_value(next_obs, smoothed, target=True).amin(1)  # [S, n, 1]
+            targets["global"] = self.global_value_estimator.value_estimate(
+                batch, next_value=self._as_batch(batch, global_next)
+            )
         return targets
 
+    @staticmethod
+    def _as_batch(batch: TensorDictBase, value: torch.Tensor) -> torch.Tensor:
+        """A ``[S, n, ...]`` value in the batch's own layout (a batch ``[n]``: the seed dim dropped)."""
+        return value if batch.batch_dims == 2 else value[0]
+
     def smoothed(self, action: torch.Tensor) -> torch.Tensor:
-        """TD3's target-policy smoothing: ``clip(a + clip(N(0, target_noise), +-clip), -1, 1)``."""
-        noise = (torch.randn_like(action) * self.algo.target_noise).clamp(
-            -self.algo.target_noise_clip, self.algo.target_noise_clip
-        )
+        """TD3's target-policy smoothing: ``clip(a + clip(N(0, target_noise), +-clip), -1, 1)``
+        (the noise of seed k from seed k's stream: ``action``'s dim 0 is seed-major)."""
+        draw = torch.randn_like(action) if self.noise_generator is None else self.noise_generator.randn_like(action)
+        noise = (draw * self.algo.target_noise).clamp(-self.algo.target_noise_clip, self.algo.target_noise_clip)
         return (action + noise).clamp(-1.0, 1.0)
 
     def _local_reward_source(self, batch: TensorDictBase) -> TensorDictBase:
@@ -250,45 +294,67 @@ class MultiAgentDDPGLoss(LossModule):
         return TensorDict(step, batch_size=[])
 
     def critic_loss(self, batch: TensorDictBase) -> TensorDict:
-        """``loss_local_critic`` (and ``loss_global_critic``, summed over the twins).
+        """``loss_local_critic`` (and ``loss_global_critic``, summed over the twins), per seed.
 
-        Beside the losses, the detached predictions ``local_q`` ``[F, n, 1]`` and ``global_q``
-        (``Q_G1``, ``[n, 1]``), unreduced as TorchRL's losses return theirs: a mean costs a kernel
-        call per update, and only the logged updates need one.
+        Beside the losses, the detached predictions ``local_q`` ``[S F, n, 1]`` and ``global_q``
+        (``Q_G1``, ``[(S,) n, 1]``), unreduced as TorchRL's losses return theirs: a mean costs a
+        kernel call per update, and only the logged updates need one.
         """
         keys = self.tensor_keys
-        obs, action = batch.get(keys.observation), self.executed(batch, batch.get(keys.action))
+        obs = self.seeded(batch, keys.observation)
+        action = self.executed(batch, self.seeded(batch, keys.action))  # [S, n, F, A]
         targets = self.critic_targets(batch)
-        local_target = targets["local"].transpose(0, 1)
-        local_pred = self.local_value(obs, action.transpose(0, 1))  # [F, n, 1]
-        local_loss = (local_pred - local_target).pow(2).mean()
+        local_target = to_member_first(self._with_seeds(batch, targets["local"]))  # [S F, n, 1]
+        local_pred = self.local_value(obs, to_member_first(action))  # [S F, n, 1]
+        local_loss = self.per_seed_mean((local_pred - local_target).pow(2))
         if self.has_local_twin:  # both twins regress on the one target (summed, as the global twins)
-            local_loss = (
-                local_loss + (self.local_value(obs, action.transpose(0, 1), twin=True) - local_target).pow(2).mean()
-            )
+            twin_pred = self.local_value(obs, to_member_first(action), twin=True)
+            local_loss = local_loss + self.per_seed_mean((twin_pred - local_target).pow(2))
         out = {"loss_local_critic": local_loss, "local_q": local_pred.detach()}
         if self.has_global:
-            global_pred = self.global_value(obs, action)  # [2, n, 1]
-            out["loss_global_critic"] = (global_pred - targets["global"]).pow(2).mean((1, 2)).sum()
-            out["global_q"] = global_pred.detach()[0]
+            global_pred = self.global_value(obs, action)  # [S, 2, n, 1]
+            global_target = self._with_seeds(batch, targets["global"]).unsqueeze(1)  # [S, 1, n, 1]
+            out["loss_global_critic"] = (global_pred - global_target).pow(2).mean((2, 3)).sum(1)
+            out["global_q"] = self._as_batch(batch, global_pred.detach()[:, 0])
+        return self._losses(batch, out)
+
+    def per_seed_mean(self, value: torch.Tensor) -> torch.Tensor:
+        """The mean of each seed's part ``[S]`` of a seed-major tensor (member-first ``[S F, ...]``
+        or batch-first ``[S, ...]``)."""
+        if self.seeds == 1:  # the whole tensor's mean, as a run of one seed has always taken it
+            return value.mean().unsqueeze(0)
+        return value.reshape(self.seeds, -1).mean(1)
+
+    @staticmethod
+    def _with_seeds(batch: TensorDictBase, value: torch.Tensor) -> torch.Tensor:
+        """A value in the batch's layout with the seed dim first (``[S, n, ...]``)."""
+        return value if batch.batch_dims == 2 else value.unsqueeze(0)
+
+    @staticmethod
+    def _losses(batch: TensorDictBase, out: dict[str, torch.Tensor]) -> TensorDict:
+        """The outputs as a TensorDict, the losses ``[S]`` (scalars for a batch ``[n]``: one seed's)."""
+        if batch.batch_dims != 2:
+            out = {key: value[0] if key.startswith("loss_") else value for key, value in out.items()}
         return TensorDict(out, batch_size=[])
 
     def actor_objective(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """Per-agent values ``[F, n, 1]`` that agent f's actor ascends, by critic."""
+        """Per-agent values ``[S F, n, 1]`` that agent f's actor ascends, by critic."""
         keys = self.tensor_keys
-        obs, batch_action = batch.get(keys.observation), self.executed(batch, batch.get(keys.action))
-        pre_tanh = self.nets["actor"].forward_member_first(obs)  # [F, n, A] (the agents' part)
-        policy_action = self.executed(batch, pre_tanh.tanh(), member_first=True)  # [F, n, executed A]
+        obs = self.seeded(batch, keys.observation)
+        batch_action = self.executed(batch, self.seeded(batch, keys.action))
+        pre_tanh = self.nets["actor"].forward_member_first(obs)  # [S F, n, A] (the agents' part)
+        policy_action = self.executed(batch, pre_tanh.tanh(), member_first=True)  # [S F, n, executed A]
         rows = None
         if self.algo.critic == "centralized" or self.has_global:
             # row f: the joint input with agent f's action from its policy, the others' from the batch
-            rows = substituted_joint_input(obs, batch_action, policy_action)  # [F, n, F (O + A)]
+            rows = substituted_joint_input(obs, batch_action, policy_action)  # [S F, n, F (O + A)]
         if self.algo.critic == "centralized":  # Q_f(o, a_-f, pi_f(o_f)): member f reads row f
             terms = {"local": self.nets["local_critic"].net(rows, detach=True)}
         else:  # decentralized Q_f(o_f, pi_f(o_f)), or ddpg's single agent Q(o, pi(o))
             terms = {"local": self.local_value(obs, policy_action, detach=True)}
-        if self.has_global:  # Q_G1 alone, as TD3 does
-            terms["global"] = self.nets["global_critic"].net.member(rows, 0, detach=True)
+        if self.has_global:  # Q_G1 alone, as TD3 does (each seed's, on that seed's rows)
+            per_seed = rows.unflatten(0, (self.seeds, -1))
+            terms["global"] = self.nets["global_critic"].net.member_of_each_seed(per_seed, 0, detach=True).flatten(0, 1)
         if self.saturation_penalty:  # -c mean_A(x^2) of the pre-tanh outputs: pulls them off the bounds
             terms["saturation"] = -self.saturation_penalty * pre_tanh.pow(2).mean(-1, keepdim=True)
         return terms
@@ -301,16 +367,16 @@ class MultiAgentDDPGLoss(LossModule):
         TD3+BC), reported as ``loss_bc``.
         """
         terms = self.actor_objective(batch)
-        loss = -sum(terms.values()).mean()
+        loss = -self.per_seed_mean(sum(terms.values()))
         out = {f"actor_{name}_q": value.detach() for name, value in terms.items()}
         if demonstrations is not None and self.bc_weight:
-            cloned = self.policy(demonstrations.get(self.tensor_keys.observation))  # [F, n, A]
-            target = demonstrations.get(self.tensor_keys.demonstration_action).transpose(0, 1)
-            bc = (cloned - target).pow(2).sum(-1).mean()
+            cloned = self.policy(self.seeded(demonstrations, self.tensor_keys.observation))  # [S F, n, A]
+            target = to_member_first(self.seeded(demonstrations, self.tensor_keys.demonstration_action))
+            bc = self.per_seed_mean((cloned - target).pow(2).sum(-1))
             loss = loss + self.bc_weight * bc
             out["loss_bc"] = bc.detach()
         out["loss_actor"] = loss
-        return TensorDict(out, batch_size=[])
+        return self._losses(batch, out)
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         return self.critic_loss(batch).update(self.actor_loss(batch))

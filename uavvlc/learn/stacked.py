@@ -11,6 +11,11 @@ same input and output shapes, same initialization law), tested against it on cop
 
 Layout: member-first. Per-member inputs are ``[G, N, in]``; an input that every member sees (a
 centralized critic's joint input) is ``[N, in]`` and is broadcast to the members without a copy.
+
+Seeds (``train.seeds``, a batched run): ``S`` independent runs' networks are one stack of
+``S * G`` members, seed-major (members ``k G .. (k + 1) G - 1`` are seed k's), each seed's members
+on that seed's data: batch-first inputs gain a leading seed dim ``[S, N, ...]`` and member-first
+tensors are ``[S G, N, ...]``. With one seed every function here does what it did without seeds.
 """
 
 from __future__ import annotations
@@ -35,10 +40,13 @@ class StackedMLP(nn.Module):
         activation_class: type[nn.Module] = nn.ReLU,
         device=None,
         dtype=None,
+        seeds: int = 1,
     ):
         super().__init__()
+        if seeds < 1 or members % seeds:
+            raise ValueError(f"StackedMLP: {members} members do not split into seeds={seeds} runs")
         sizes = [in_features, *num_cells, out_features]
-        self.members = members
+        self.members, self.seeds = members, seeds
         self.num_layers = len(sizes) - 1
         # one attribute per tensor (weight0, bias0, ...): fetching them is a dict lookup, where an
         # nn.ParameterList costs about 5 us per element and call, a tenth of a small layer's matmul
@@ -100,13 +108,22 @@ class StackedMLP(nn.Module):
                 x = torch.relu(x) if self.plain_relu else self.activation(x)
         return x.view(*shape, -1)
 
+    def member_of_each_seed(self, x: torch.Tensor, index: int, detach: bool = False) -> torch.Tensor:
+        """Each seed's member ``index`` on that seed's input ``x[k]`` (``[S, ..., in]`` -> ``[S, ..., out]``),
+        through :meth:`member` (its plain matmuls, whose rounding a batched matmul does not always share)."""
+        per_seed = self.members // self.seeds
+        outs = [self.member(x[k], k * per_seed + index, detach=detach) for k in range(self.seeds)]
+        return outs[0].unsqueeze(0) if self.seeds == 1 else torch.stack(outs)
+
 
 class MultiAgentStackedMLP(nn.Module):
     """A drop-in for TorchRL's ``MultiAgentMLP`` (``[..., F, in] -> [..., F, out]``) on :class:`StackedMLP`.
 
     ``centralized``: every agent's network sees all agents' inputs, flattened (``MultiAgentMLP``'s
     order: agent 0's features, then agent 1's, ...). ``share_params``: one network for all
-    agents (centralized: its one output repeated per agent).
+    agents (centralized: its one output repeated per agent). ``seeds``: that many independent
+    runs' networks (see the module docstring); inputs ``[..., F, in]`` then hold the seeds'
+    batches one after the other along the leading dims (seed-major).
     """
 
     def __init__(
@@ -120,35 +137,64 @@ class MultiAgentStackedMLP(nn.Module):
         num_cells: Sequence[int],
         activation_class: type[nn.Module] = nn.ReLU,
         device=None,
+        seeds: int = 1,
     ):
         super().__init__()
         self.n_agents, self.centralized, self.share_params = n_agents, centralized, share_params
+        self.seeds = seeds
         in_features = n_agent_inputs * n_agents if centralized else n_agent_inputs
-        members = 1 if share_params else n_agents
-        self.net = StackedMLP(in_features, n_agent_outputs, num_cells, members, activation_class, device=device)
+        members = seeds * (1 if share_params else n_agents)
+        self.net = StackedMLP(
+            in_features, n_agent_outputs, num_cells, members, activation_class, device=device, seeds=seeds
+        )
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         x = torch.cat(inputs, dim=-1) if len(inputs) > 1 else inputs[0]
         if x.shape[-2] != self.n_agents:
             raise ValueError(f"expected input with shape[-2]={self.n_agents} (agents), got {list(x.shape)}")
-        out = self.forward_member_first(x.reshape(-1, *x.shape[-2:]))  # [F, N, out]
-        return out.transpose(0, 1).reshape(*x.shape[:-2], self.n_agents, -1)
+        out = self.forward_member_first(x.reshape(self.seeds, -1, *x.shape[-2:]))  # [S F, N, out]
+        return batch_first(out, self.seeds).reshape(*x.shape[:-2], self.n_agents, -1)
 
     def forward_member_first(self, x: torch.Tensor) -> torch.Tensor:
-        """``[N, F, in]`` -> ``[F, N, out]``: the loss's layout, without the final transpose."""
+        """``[N, F, in]`` (one seed) or ``[S, N, F, in]`` -> ``[S F, N, out]``: the loss's layout,
+        without the final transpose."""
+        x = x if x.dim() == 4 else x.unsqueeze(0)
+        seeds, n = x.shape[:2]
         if self.centralized:
-            out = self.net(x.flatten(-2))  # [members, N, out]
+            out = self.net(seed_input(x.flatten(-2), self.net.members // seeds))  # [members, N, out]
         elif self.share_params:
-            out = self.net(x.reshape(1, -1, x.shape[-1])).view(1, *x.shape[:-1], -1)  # [1, N*F, out]
-            return out[0].transpose(0, 1)
+            out = self.net(x.reshape(seeds, -1, x.shape[-1])).view(seeds, n, self.n_agents, -1)  # [S, N F, out]
+            return member_first(out)
         else:
-            out = self.net(x.transpose(0, 1).contiguous())
-        return out.expand(self.n_agents, *out.shape[1:]) if self.share_params else out
+            out = self.net(member_first(x).contiguous())
+        if not self.share_params:
+            return out
+        return out.unsqueeze(1).expand(seeds, self.n_agents, *out.shape[1:]).flatten(0, 1)
+
+
+def member_first(x: torch.Tensor) -> torch.Tensor:
+    """Batch-first ``[S, N, G, ...]`` -> member-first ``[S G, N, ...]`` (one seed: a view)."""
+    return x.transpose(1, 2).flatten(0, 1)
+
+
+def batch_first(x: torch.Tensor, seeds: int) -> torch.Tensor:
+    """Member-first ``[S G, N, ...]`` -> batch-first ``[S, N, G, ...]`` (a view)."""
+    return x.unflatten(0, (seeds, -1)).transpose(1, 2)
+
+
+def seed_input(x: torch.Tensor, per_seed: int) -> torch.Tensor:
+    """An input ``[S, N, in]`` that all ``per_seed`` members of each seed see: ``[S per_seed, N, in]``;
+    with one seed ``[N, in]``, broadcast to the members without a copy."""
+    if x.shape[0] == 1:
+        return x[0]
+    return x.unsqueeze(1).expand(x.shape[0], per_seed, *x.shape[1:]).flatten(0, 1)
 
 
 def per_agent_input(obs: torch.Tensor, action_mf: torch.Tensor) -> torch.Tensor:
-    """A decentralized critic's input ``[F, N, O + A]`` from ``[N, F, O]`` and member-first ``[F, N, A]``."""
-    return torch.cat([obs.transpose(0, 1), action_mf], dim=-1)
+    """A decentralized critic's input ``[S F, N, O + A]`` from ``[S, N, F, O]`` (or ``[N, F, O]``)
+    and member-first ``[S F, N, A]``."""
+    obs = obs if obs.dim() == 4 else obs.unsqueeze(0)
+    return torch.cat([member_first(obs), action_mf], dim=-1)
 
 
 def joint_input(obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -157,13 +203,17 @@ def joint_input(obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
 
 
 def substituted_joint_input(obs: torch.Tensor, action: torch.Tensor, own_mf: torch.Tensor) -> torch.Tensor:
-    """``[F, N, F (O + A)]``: row f is the joint input with agent f's action ``own_mf[f]``.
+    """``[S F, N, F (O + A)]``: row f of seed k is seed k's joint input with agent f's action
+    ``own_mf[k F + f]``.
 
-    The other agents' actions are ``action`` ``[N, F, A]`` (MADDPG's ``Q_f(o, a_-f, pi_f(o_f))``);
-    gradient reaches ``own_mf`` only through its own row.
+    The other agents' actions are ``action`` ``[S, N, F, A]`` (MADDPG's ``Q_f(o, a_-f, pi_f(o_f))``),
+    observations ``[S, N, F, O]`` (one seed: both may drop the seed dim); gradient reaches
+    ``own_mf`` only through its own row.
     """
+    if obs.dim() == 3:
+        obs, action = obs.unsqueeze(0), action.unsqueeze(0)
     n_agents = obs.shape[-2]
-    pairs = torch.cat([obs, action], dim=-1)  # [N, F, O + A]
-    own = torch.cat([obs.transpose(0, 1), own_mf], dim=-1)  # [F, N, O + A]
+    pairs = torch.cat([obs, action], dim=-1)  # [S, N, F, O + A]
+    own = torch.cat([member_first(obs), own_mf], dim=-1).unflatten(0, (obs.shape[0], n_agents))  # [S, F, N, O + A]
     eye = torch.eye(n_agents, dtype=torch.bool, device=obs.device).view(n_agents, 1, n_agents, 1)
-    return torch.where(eye, own.unsqueeze(2), pairs.unsqueeze(0)).flatten(-2)
+    return torch.where(eye, own.unsqueeze(3), pairs.unsqueeze(1)).flatten(-2).flatten(0, 1)

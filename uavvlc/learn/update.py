@@ -1,4 +1,10 @@
-"""The algorithm's networks and loss, its optimizers, and one training update (SPEC 8)."""
+"""The algorithm's networks and loss, its optimizers, and one training update (SPEC 8).
+
+A batched run (``train.seeds = S``): one loss over the seeds' stacked networks, one fused Adam
+over per-seed views of the stacked parameters (:class:`~uavvlc.learn.seed_parameters.SeedParameters`:
+each seed's parameters its own tensors, as a run of its own has them), and each seed's batch drawn
+from its own replay buffer in its own random stream.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ from uavvlc.env.actions import ControlSplit
 from uavvlc.learn.config import AlgoConfig, TrainConfig
 from uavvlc.learn.loss import MultiAgentDDPGLoss, SoftTargetUpdate
 from uavvlc.learn.models import make_actor, make_global_critic, make_local_critic
+from uavvlc.learn.seed_parameters import SeedParameters
 
 
 class NonFiniteLoss(RuntimeError):
@@ -18,17 +25,25 @@ class NonFiniteLoss(RuntimeError):
 
 
 def build_loss(
-    env, algo: AlgoConfig, hp: TrainConfig, split: ControlSplit | None = None, bc_weight: float = 0.0
+    env,
+    algo: AlgoConfig,
+    hp: TrainConfig,
+    split: ControlSplit | None = None,
+    bc_weight: float = 0.0,
+    seeds: int = 1,
+    noise_generator=None,
 ) -> MultiAgentDDPGLoss:
     """The algorithm's actor and critics, wrapped in the one loss module.
 
     ``env``: the env the actors act in (under partial control [D15] a
     :class:`~uavvlc.learn.transforms.ControlledEnv`, whose action spec is the agents' part, and
-    ``split`` says which part that is)."""
-    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint")
-    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic)
-    global_critic = make_global_critic(env, hp.global_critic_hidden) if algo.twin_global_critic else None
-    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic) if algo.twin_local_critic else None
+    ``split`` says which part that is). ``seeds``: that many runs' networks stacked (their weights
+    as initialized here are overwritten by the seeds' own, see ``uavvlc.learn.seed_state``);
+    ``noise_generator``: the seeds' streams for the target smoothing (None: torch's global)."""
+    actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint", seeds=seeds)
+    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds)
+    global_critic = make_global_critic(env, hp.global_critic_hidden, seeds=seeds) if algo.twin_global_critic else None
+    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds) if algo.twin_local_critic else None
     return MultiAgentDDPGLoss(
         actor,
         local_critic,
@@ -40,28 +55,51 @@ def build_loss(
         split=split,
         bc_weight=bc_weight,
         n_step=hp.n_step,
+        noise_generator=noise_generator,
     )
 
 
-def make_optimizers(loss: MultiAgentDDPGLoss, hp: TrainConfig) -> tuple[torch.optim.Adam, torch.optim.Adam]:
-    """Adam for the actors and one Adam for all critics (one backward, one step), fused kernels."""
+def make_optimizers(
+    loss: MultiAgentDDPGLoss, hp: TrainConfig
+) -> tuple[torch.optim.Adam, torch.optim.Adam, SeedParameters | None, SeedParameters | None]:
+    """Adam for the actors and one Adam for all critics (one backward, one step), fused kernels.
+
+    A batched run's optimizers step the seeds' views of the stacked parameters (the fused kernel
+    then rounds every seed's numbers as it rounds a run of one seed's); they are returned too
+    (None for one seed)."""
     device = torch.device(hp.device)
     fused = device.type in ("cpu", "cuda")
+    actor, critic = loss.actor_parameters(), loss.critic_parameters()
+    views = (None, None)
+    if loss.seeds > 1:
+        views = (SeedParameters(actor, loss.seeds), SeedParameters(critic, loss.seeds))
+        actor, critic = views[0].parameters(), views[1].parameters()
     return (
-        torch.optim.Adam(loss.actor_parameters(), lr=hp.lr_actor, fused=fused),
-        torch.optim.Adam(loss.critic_parameters(), lr=hp.lr_critic, fused=fused),
+        torch.optim.Adam(actor, lr=hp.lr_actor, fused=fused),
+        torch.optim.Adam(critic, lr=hp.lr_critic, fused=fused),
+        *views,
     )
 
 
 class Updater:
-    """One critic update per call; every ``policy_delay``-th call also the actors and the targets."""
+    """One critic update per call; every ``policy_delay``-th call also the actors and the targets.
 
-    def __init__(self, loss: MultiAgentDDPGLoss, algo: AlgoConfig, hp: TrainConfig, demonstrations=None):
+    ``streams``: a batched run's per-seed random streams (a
+    :class:`~uavvlc.env.streams.BlockGenerator`), from which each seed's batches are drawn;
+    ``names``: the seeds, to name one whose loss is not finite.
+    """
+
+    def __init__(
+        self, loss: MultiAgentDDPGLoss, algo: AlgoConfig, hp: TrainConfig, demonstrations=None, streams=None, names=None
+    ):
         self.loss = loss
-        self.demonstrations = demonstrations  # a replay buffer of demonstrations (behaviour cloning), or None
+        self.seeds, self.streams = loss.seeds, streams
+        self.names = list(names) if names is not None else list(range(loss.seeds))
+        # a replay buffer of demonstrations (behaviour cloning; a batched run: one per seed), or None
+        self.demonstrations = demonstrations
         self.policy_delay = algo.policy_delay
         self.batch_size = hp.batch_size
-        self.actor_optim, self.critic_optim = make_optimizers(loss, hp)
+        self.actor_optim, self.critic_optim, self.actor_views, self.critic_views = make_optimizers(loss, hp)
         self.target_update = SoftTargetUpdate(loss, tau=hp.tau)
         self.updates = 0
 
@@ -79,7 +117,8 @@ class Updater:
             return None, 0
         critic_terms = actor_terms = None
         done = 0
-        for batch in buffer.sample(num_updates * self.batch_size).split(self.batch_size):
+        batches = self.sample(buffer, num_updates * self.batch_size)
+        for batch in batches.split(self.batch_size, dim=batches.batch_dims - 1):
             if should_stop is not None and should_stop():
                 break
             critic_terms, stepped = self.update(batch)
@@ -88,6 +127,19 @@ class Updater:
         if critic_terms is None:
             return None, done
         return (critic_terms if actor_terms is None else critic_terms.update(actor_terms)), done
+
+    def sample(self, buffer, size: int) -> TensorDictBase:
+        """``size`` transitions ``[size]`` of ``buffer``; of a batched run's buffers (a list, one
+        per seed) ``[S, size]``, seed k's from its buffer in its stream."""
+        if not isinstance(buffer, list | tuple):
+            return buffer.sample(size)
+        if self.streams is None:
+            return torch.stack([one.sample(size) for one in buffer])
+        parts = []
+        for block, one in enumerate(buffer):
+            with self.streams.as_global(block):
+                parts.append(one.sample(size))
+        return torch.stack(parts)
 
     def step(self, batch: TensorDictBase) -> TensorDict:
         """Update on ``batch``; returns the loss module's outputs (tensors, not synced: see
@@ -101,21 +153,44 @@ class Updater:
         total = critic_terms["loss_local_critic"]
         if self.loss.has_global:
             total = total + critic_terms["loss_global_critic"]
-        _check_finite(total, critic_terms)
-        self.critic_optim.zero_grad(set_to_none=True)
-        total.backward()
-        self.critic_optim.step()
+        self._check_finite(total, critic_terms)
+        self._step(self.critic_optim, self.critic_views, total)
         self.updates += 1
         if self.updates % self.policy_delay:
             return critic_terms, None
-        demonstrations = None if self.demonstrations is None else self.demonstrations.sample(self.batch_size)
+        demonstrations = None if self.demonstrations is None else self.sample(self.demonstrations, self.batch_size)
         actor_terms = self.loss.actor_loss(batch, demonstrations)
-        _check_finite(actor_terms["loss_actor"], actor_terms)
-        self.actor_optim.zero_grad(set_to_none=True)
-        actor_terms["loss_actor"].backward()
-        self.actor_optim.step()
+        self._check_finite(actor_terms["loss_actor"], actor_terms)
+        self._step(self.actor_optim, self.actor_views, actor_terms["loss_actor"])
         self.target_update.step()
         return critic_terms, actor_terms
+
+    @staticmethod
+    def _step(optimizer: torch.optim.Adam, views: SeedParameters | None, loss: torch.Tensor) -> None:
+        """Backward through ``loss`` (a batched run's ``[S]``: their sum, so each seed's weights get
+        exactly its own loss's gradient) and the optimizer's step."""
+        if views is None:
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+        else:
+            views.zero_grad()
+            loss.sum().backward()
+            views.share_grads()
+        optimizer.step()
+
+    def _check_finite(self, total: torch.Tensor, terms: TensorDict) -> None:
+        """Raise naming the non-finite loss (and its seed, in a batched run); one sync of the sum on
+        the common path."""
+        if math.isfinite((total if total.dim() == 0 else total.sum()).item()):
+            return
+        for key, value in terms.items():
+            if not key.startswith("loss_"):
+                continue
+            if value.dim() == 0 and not bool(torch.isfinite(value)):
+                raise NonFiniteLoss(f"{key} is {value.item()}")
+            for index, seed_value in enumerate(value.reshape(-1).tolist()):
+                if not math.isfinite(seed_value):
+                    raise NonFiniteLoss(f"{key} is {seed_value} (seed {self.names[index]})")
 
     def state_dict(self) -> dict:
         return {
@@ -135,10 +210,8 @@ def summarize(terms: TensorDict) -> dict[str, float]:
     return {key: value.float().mean().item() for key, value in terms.items()}
 
 
-def _check_finite(total: torch.Tensor, terms: TensorDict) -> None:
-    """Raise naming the non-finite loss; one sync of the sum on the common path."""
-    if math.isfinite(total.item()):
-        return
-    for key, value in terms.items():
-        if key.startswith("loss_") and not bool(torch.isfinite(value)):
-            raise NonFiniteLoss(f"{key} is {value.item()}")
+def summarize_seeds(terms: TensorDict, seeds: int) -> list[dict[str, float]]:
+    """:func:`summarize` per seed of a batched run's update outputs (every entry seed-major on dim 0:
+    losses ``[S]``, member-first ``[S F, ...]``, batch-first ``[S, ...]``), one sync per entry."""
+    means = {key: value.float().reshape(seeds, -1).mean(1).tolist() for key, value in terms.items()}
+    return [{key: values[k] for key, values in means.items()} for k in range(seeds)]
