@@ -94,6 +94,9 @@ class TrainConfig:
     checkpoint_every_frames: int = 20
     device: str = "cpu"
     threads: int = 0  # torch threads; 0 leaves torch's default
+    # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
+    # batch and their networks stacked (uavvlc/learn/seed_batch.py); one run folder per seed
+    seeds: int = 1
 
 
 @dataclass
@@ -209,6 +212,7 @@ def validate_run(run: RunConfig) -> RunConfig:
         *_logger_rules(run.logger),
         *_control_rules(run.control),
         *_design_rules(run.design, run.control),
+        *_seeds_rules(run),
     )
     for key, ok, allowed in rules:
         if not ok and not any(p.startswith(f"{key}=") for p in problems):
@@ -219,6 +223,21 @@ def validate_run(run: RunConfig) -> RunConfig:
     if problems:
         raise ConfigError("invalid run config:\n  " + "\n  ".join(problems))
     return run
+
+
+def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
+    """``train.seeds``: how many, and what a batched run does not do (yet)."""
+    seeds = run.train.seeds
+    return [
+        ("train.seeds", seeds >= 1, "an integer >= 1"),
+        (
+            "train.seeds",
+            run.seed + seeds <= MAX_SEED,
+            f"at most 2**63 - seed={run.seed} (the seeds are seed, seed + 1, ...)",
+        ),
+        ("train.seeds", seeds == 1 or not run.design.demonstrations, "1 with design.demonstrations (not batched)"),
+        ("train.seeds", seeds == 1 or run.logger.backend == "csv", f"1 with logger.backend={run.logger.backend!r}"),
+    ]
 
 
 def _algo_rules(algo: AlgoConfig) -> list[tuple[str, bool, str]]:

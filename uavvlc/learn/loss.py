@@ -53,6 +53,7 @@ from uavvlc.learn.stacked import (
     joint_input,
     per_agent_input,
     seed_input,
+    seed_means,
     substituted_joint_input,
 )
 from uavvlc.learn.stacked import member_first as to_member_first
@@ -150,6 +151,11 @@ class MultiAgentDDPGLoss(LossModule):
             if self.has_global:
                 now.append(keys.global_steps_to_next_obs)
         return [*now, *(("next", key) for key in dict.fromkeys(nxt))]
+
+    @property
+    def expanded_outputs(self) -> tuple[str, ...]:
+        """Outputs that hold one value per scenario expanded to every agent (ddpg's joint critic)."""
+        return ("local_q", "actor_local_q") if self.algo.critic == "joint" else ()
 
     def online_networks(self) -> dict[str, torch.nn.Module]:
         return dict(self.nets)
@@ -304,12 +310,12 @@ class MultiAgentDDPGLoss(LossModule):
         obs = self.seeded(batch, keys.observation)
         action = self.executed(batch, self.seeded(batch, keys.action))  # [S, n, F, A]
         targets = self.critic_targets(batch)
-        local_target = to_member_first(self._with_seeds(batch, targets["local"]))  # [S F, n, 1]
+        local_target = self._with_seeds(batch, targets["local"])  # [S, n, F, 1]
         local_pred = self.local_value(obs, to_member_first(action))  # [S F, n, 1]
-        local_loss = self.per_seed_mean((local_pred - local_target).pow(2))
+        local_loss = self.squared_error(local_pred, local_target)
         if self.has_local_twin:  # both twins regress on the one target (summed, as the global twins)
             twin_pred = self.local_value(obs, to_member_first(action), twin=True)
-            local_loss = local_loss + self.per_seed_mean((twin_pred - local_target).pow(2))
+            local_loss = local_loss + self.squared_error(twin_pred, local_target)
         out = {"loss_local_critic": local_loss, "local_q": local_pred.detach()}
         if self.has_global:
             global_pred = self.global_value(obs, action)  # [S, 2, n, 1]
@@ -318,12 +324,29 @@ class MultiAgentDDPGLoss(LossModule):
             out["global_q"] = self._as_batch(batch, global_pred.detach()[:, 0])
         return self._losses(batch, out)
 
+    def squared_error(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Each seed's mean of ``(pred - target)^2`` ``[S]``: member-first predictions ``[S F, n, 1]``,
+        batch-first targets ``[S, n, F, 1]``.
+
+        A single run of ddpg's joint critic holds its value expanded to the agents (stride 0) and
+        subtracts the transposed target, so the difference is laid out, and its mean summed, in the
+        target's order; the stacked value is a copy, so a batched run redoes that seed by seed."""
+        if self.seeds == 1 or self.algo.critic != "joint":
+            return self.per_seed_mean((pred - to_member_first(target)).pow(2))
+        n_agents = target.shape[-2]
+        values = pred.unflatten(0, (self.seeds, n_agents))[:, :1]  # [S, 1, n, 1]: each seed's one value
+        errors = [
+            (value.expand(n_agents, *value.shape[1:]) - own.transpose(0, 1)).pow(2).mean()
+            for value, own in zip(values, target, strict=True)
+        ]
+        return torch.stack(errors)
+
     def per_seed_mean(self, value: torch.Tensor) -> torch.Tensor:
         """The mean of each seed's part ``[S]`` of a seed-major tensor (member-first ``[S F, ...]``
         or batch-first ``[S, ...]``)."""
         if self.seeds == 1:  # the whole tensor's mean, as a run of one seed has always taken it
             return value.mean().unsqueeze(0)
-        return value.reshape(self.seeds, -1).mean(1)
+        return seed_means(value, self.seeds)
 
     @staticmethod
     def _with_seeds(batch: TensorDictBase, value: torch.Tensor) -> torch.Tensor:
@@ -392,9 +415,13 @@ class SoftTargetUpdate:
     def __init__(self, loss: MultiAgentDDPGLoss, tau: float):
         self.tau = float(tau)
         online, target = loss.online_networks(), loss.target_networks()
-        self.pairs = [
+        pairs = [
             (t, o) for name in online for t, o in zip(target[name].parameters(), online[name].parameters(), strict=True)
         ]
+        # a batched run (train.seeds): one lerp_ per seed's block, so that every seed's numbers are
+        # rounded as its own run rounds them (a vectorized kernel rounds a tensor's tail apart)
+        seeds = loss.seeds
+        self.pairs = [(t_k, o_k) for t, o in pairs for t_k, o_k in zip(t.chunk(seeds), o.chunk(seeds), strict=True)]
 
     @torch.no_grad()
     def step(self) -> None:

@@ -217,3 +217,13 @@ def substituted_joint_input(obs: torch.Tensor, action: torch.Tensor, own_mf: tor
     own = torch.cat([member_first(obs), own_mf], dim=-1).unflatten(0, (obs.shape[0], n_agents))  # [S, F, N, O + A]
     eye = torch.eye(n_agents, dtype=torch.bool, device=obs.device).view(n_agents, 1, n_agents, 1)
     return torch.where(eye, own.unsqueeze(3), pairs.unsqueeze(1)).flatten(-2).flatten(0, 1)
+
+
+def seed_means(value: torch.Tensor, seeds: int) -> torch.Tensor:
+    """The mean of each seed's block ``[S]`` of a seed-major tensor (member-first ``[S G, ...]`` or
+    batch-first ``[S, ...]``), each rounded as a run of that seed alone rounds its tensor's mean: a
+    dense tensor's blocks are its rows (one reduction), an expanded one's are reduced block by block
+    in their own layout (a row of its copy would sum in another order)."""
+    if value.is_contiguous():
+        return value.reshape(seeds, -1).mean(1)
+    return torch.stack([block.mean() for block in value.chunk(seeds)])

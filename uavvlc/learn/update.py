@@ -18,6 +18,7 @@ from uavvlc.learn.config import AlgoConfig, TrainConfig
 from uavvlc.learn.loss import MultiAgentDDPGLoss, SoftTargetUpdate
 from uavvlc.learn.models import make_actor, make_global_critic, make_local_critic
 from uavvlc.learn.seed_parameters import SeedParameters
+from uavvlc.learn.stacked import seed_means
 
 
 class NonFiniteLoss(RuntimeError):
@@ -210,8 +211,20 @@ def summarize(terms: TensorDict) -> dict[str, float]:
     return {key: value.float().mean().item() for key, value in terms.items()}
 
 
-def summarize_seeds(terms: TensorDict, seeds: int) -> list[dict[str, float]]:
+def summarize_seeds(terms: TensorDict, seeds: int, expanded: tuple[str, ...] = ()) -> list[dict[str, float]]:
     """:func:`summarize` per seed of a batched run's update outputs (every entry seed-major on dim 0:
-    losses ``[S]``, member-first ``[S F, ...]``, batch-first ``[S, ...]``), one sync per entry."""
-    means = {key: value.float().reshape(seeds, -1).mean(1).tolist() for key, value in terms.items()}
+    losses ``[S]``, member-first ``[S F, ...]``, batch-first ``[S, ...]``), one sync per entry.
+
+    ``expanded``: entries a single run holds as one value expanded to every agent (ddpg's joint
+    critic, :attr:`~uavvlc.learn.loss.MultiAgentDDPGLoss.expanded_outputs`), which the stacked one
+    holds copied: each seed's block is expanded again from its first row, so that its mean sums in
+    a single run's order."""
+    means = {}
+    for key, value in terms.items():
+        value = value.float()
+        if key in expanded:
+            blocks = [block[:1].expand_as(block) for block in value.chunk(seeds)]
+            means[key] = torch.stack([block.mean() for block in blocks]).tolist()
+        else:
+            means[key] = seed_means(value, seeds).tolist()
     return [{key: values[k] for key, values in means.items()} for k in range(seeds)]
