@@ -22,6 +22,8 @@ from uavvlc.learn.dashboard import check_logger_available
 from uavvlc.learn.experiment import Experiment
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals
 from uavvlc.learn.run_config import resume_config, to_run_config
+from uavvlc.learn.seed_batch import SeedBatch
+from uavvlc.learn.seed_runs import seed_folders, seed_run_files, seed_runs, write_seed_folders
 from uavvlc.learn.run_folder import (
     backed_up_run_files,
     backup_run_files,
@@ -71,8 +73,10 @@ def train(
             raise
         backup_run_files(hydra_dir)  # the run starts: its own copy, for a failed attempt to put back
         out.mkdir(parents=True, exist_ok=True)
-        # the resolved config, also outside Hydra (whole or not at all: the report reads it)
-        write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(OmegaConf.structured(experiment.run)))
+        if isinstance(experiment, SeedBatch):  # every seed's run folder, each a single run's
+            write_seed_folders(out, experiment.members)
+        else:  # the resolved config, also outside Hydra (whole or not at all: the report reads it)
+            write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(OmegaConf.structured(experiment.run)))
         return experiment.fit()
 
 
@@ -80,6 +84,8 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
     """The checked run (a resume's: its checkpoint loaded and matched), before anything is written."""
     run = to_run_config(cfg)
     check_run_folder(out, run.resume)
+    if run.train.seeds > 1:
+        return prepared_batch(run, out, stop_after_frames, hydra_dir, signals)
     saved = None
     if run.resume:
         saved = load_resume(run.resume)
@@ -99,6 +105,17 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
     return experiment
 
 
+def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> SeedBatch:
+    """A batched run (``train.seeds > 1``), checked (its seed folders too) before anything is written."""
+    check_logger_available(run.logger.backend)
+    check_device("train.device", run.train.device)
+    runs = seed_runs(run)
+    folders = seed_folders(out, runs)
+    files = read_run_files(hydra_dir)
+    own_files = [seed_run_files(files, single.seed) for single in runs]
+    return SeedBatch(runs, folders, stop_after_frames=stop_after_frames, run_files=own_files, signals=signals)
+
+
 def load_resume(path: str) -> dict:
     try:
         return checkpoint.load(path)
@@ -109,7 +126,8 @@ def load_resume(path: str) -> dict:
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float | None:
     """One run; returns its steady-state evaluation reward ([D14]), the objective a Hydra sweeper
-    (``+experiment=tuning``, Optuna) maximizes; None when the run failed or stopped early."""
+    (``+experiment=tuning``, Optuna) maximizes (``train.seeds > 1``: its mean over the seeds); None
+    when the run failed or stopped early."""
     import traceback
 
     from hydra.core.hydra_config import HydraConfig
@@ -137,7 +155,8 @@ def main(cfg: DictConfig) -> float | None:
         (output_dir / "error.txt").write_text(traceback.format_exc())
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
         return None
-    print(summary_line(summary))
+    for run in summary.get("runs", [summary]):  # a batched run (train.seeds): every seed's line
+        print(summary_line(run))
     stopped_by_signal = summary["stopped_by"] in signal.Signals.__members__
     # 128 + N after signal N, so that a shell, or Hydra's basic launcher, runs nothing more; a job
     # under submitit (its own process) returns instead: submitit needs the job's result to finish

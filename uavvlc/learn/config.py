@@ -237,6 +237,7 @@ def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
         ),
         ("train.seeds", seeds == 1 or not run.design.demonstrations, "1 with design.demonstrations (not batched)"),
         ("train.seeds", seeds == 1 or run.logger.backend == "csv", f"1 with logger.backend={run.logger.backend!r}"),
+        ("train.seeds", seeds == 1 or not run.resume, "1 with resume= (a batched run resumes seed by seed)"),
     ]
 
 

@@ -49,7 +49,31 @@ def evaluate(policy, env, seed: int, should_stop: Callable[[], bool] | None = No
     :class:`EvaluationStopped` when it answers true (the trainer's final evaluation: a signal).
     """
     cfg = env.cfg
-    steps = cfg.decisions_per_episode
+    return summarize_episodes(
+        episode_steps(policy, env, seed, should_stop), cfg.decisions_per_frame, cfg.frames_per_episode
+    )
+
+
+def evaluate_seeds(policy, env, seed: int, seeds: int, should_stop: Callable[[], bool] | None = None) -> list[dict]:
+    """:func:`evaluate` of a batched run's ``seeds`` stacked policies on an env of ``seeds`` equal
+    blocks of held-out scenarios (block k: seed k's policy; every block from ``seed``): one result
+    per seed, each what :func:`evaluate` gives that seed's policy alone on one block."""
+    cfg = env.cfg
+    per_step = episode_steps(policy, env, seed, should_stop)
+    blocks = {name: values.chunk(seeds, dim=1) for name, values in per_step.items()}
+    return [
+        summarize_episodes(
+            {name: parts[k].contiguous() for name, parts in blocks.items()},
+            cfg.decisions_per_frame,
+            cfg.frames_per_episode,
+        )
+        for k in range(seeds)
+    ]
+
+
+def episode_steps(policy, env, seed: int, should_stop: Callable[[], bool] | None = None) -> dict[str, torch.Tensor]:
+    """Every metric ``[steps, B]`` of one whole episode of ``policy`` from ``seed`` (see :func:`evaluate`)."""
+    steps = env.cfg.decisions_per_episode
     generator_state = torch.get_rng_state()
     torch.manual_seed(seed)  # a policy drawing from torch's generator stays off the training stream
     env.set_seed(seed)
@@ -64,7 +88,7 @@ def evaluate(policy, env, seed: int, should_stop: Callable[[], bool] | None = No
                 outputs.append(td.select(*(key for key, _ in ENV_METRICS.values())))
     finally:
         torch.set_rng_state(generator_state)
-    return summarize_episodes(per_scenario_steps(outputs), cfg.decisions_per_frame, cfg.frames_per_episode)
+    return per_scenario_steps(outputs)
 
 
 def summarize_episodes(per_step: dict[str, torch.Tensor], decisions_per_frame: int, frames: int) -> dict[str, float]:

@@ -58,6 +58,8 @@ CHECKPOINT_KEYS = ("loss", "updater", "buffer", "noise", "progress", "rows", "ca
 class Experiment:
     """Env, networks, loss, exploration, collector, buffer and logging of one run."""
 
+    seeds = 1  # runs stepped in one batch (uavvlc.learn.seed_batch.SeedBatch: train.seeds)
+
     def __init__(
         self,
         run: RunConfig,
@@ -131,12 +133,14 @@ class Experiment:
 
     def _setup_collector(self) -> None:
         remaining = max(1, self.total_frames - self.progress.frame)
+        per_batch = self.seeds * self.decisions_per_frame  # the collector counts every seed's decisions
+        random_decisions = max(0, self.run.train.init_random_decisions - self.progress.decisions)
         self.collector = Collector(
             self.env,
             TensorDictSequential(self.loss.actor_network, self.noise),
-            frames_per_batch=self.decisions_per_frame,
-            total_frames=remaining * self.decisions_per_frame,
-            init_random_frames=max(0, self.run.train.init_random_decisions - self.progress.decisions),
+            frames_per_batch=per_batch,
+            total_frames=remaining * per_batch,
+            init_random_frames=self.seeds * random_decisions,
             postproc=AgentDone.from_env(self.env),  # the per-agent episode end the critics' targets read
             auto_register_policy_transforms=False,
         )
