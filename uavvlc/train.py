@@ -22,8 +22,6 @@ from uavvlc.learn.dashboard import check_logger_available
 from uavvlc.learn.experiment import Experiment
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals
 from uavvlc.learn.run_config import resume_config, to_run_config
-from uavvlc.learn.seed_batch import SeedBatch
-from uavvlc.learn.seed_runs import seed_folders, seed_run_files, seed_runs, write_seed_folders
 from uavvlc.learn.run_folder import (
     backed_up_run_files,
     backup_run_files,
@@ -33,6 +31,8 @@ from uavvlc.learn.run_folder import (
     restore_run_files,
     write_text_atomic,
 )
+from uavvlc.learn.seed_batch import SeedBatch
+from uavvlc.learn.seed_runs import seed_folders, seed_run_files, seed_runs, write_seed_folders
 from uavvlc.learn.summary import summary_line
 from uavvlc.learn.update import NonFiniteLoss
 

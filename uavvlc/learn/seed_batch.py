@@ -263,10 +263,10 @@ class SeedBatch(Experiment):
         if not self.stopped_by:
             return False
         self.save("last.pt")
+        resume = "\"resume='<seed folder>/checkpoints/last.pt'\" \"hydra.run.dir='<seed folder>'\""
         print(
             f"\n{self.stopped_by} received: every seed's checkpoint written to <seed folder>/checkpoints/last.pt "
-            f"under {self.out}; continue a seed with python -m uavvlc.train \"resume='<seed folder>/checkpoints/last.pt'\" "
-            "\"hydra.run.dir='<seed folder>'\" (a single run: its config comes from the checkpoint)"
+            f"under {self.out}; continue a seed as a single run with python -m uavvlc.train {resume}"
         )
         return True
 
