@@ -178,12 +178,12 @@ class SeedBatch(Experiment):
 
     def save(self, name: str) -> Path:
         """Every seed's checkpoint ``name`` in its run folder (after checking the weights are finite);
-        returns the batch's folder."""
+        returns where a single run would have it in the batch's folder (its name: each seed's)."""
         self._check_weights("before writing a checkpoint")
         for k, member in enumerate(self.members):
             member.last_verified = checkpoint.save_atomic(self.seed_state_dict(k), member.out / "checkpoints" / name)
         self.last_verified = self.members[0].last_verified
-        return self.out
+        return self.out / "checkpoints" / name
 
     def _keep_last_good(self) -> str:
         """Every seed's ``last_good.pt`` from its newest checkpoint whose weights were finite."""

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uavvlc.learn.seed_runs import batch_runs
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, typed
 from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
 from uavvlc.report.stats import Estimate, mean_ci
@@ -63,7 +64,7 @@ GENERIC = "generic"
 
 # override keys that do not make a variant: the replicate, the experiment itself, the budget
 # preset, Hydra's own settings (hydra.*, hydra/launcher=...), and settings without effect on results
-IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads")
+IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads", "train.seeds")
 
 
 IGNORED_PREFIXES = ("hydra", "budget.", "logger")
@@ -364,7 +365,11 @@ _JOB_MARKERS = {"summary.json", "metrics.csv", "config.yaml", "error.txt", ".hyd
 
 
 def find_job_folders(sweep: Path) -> list[Path]:
-    """Job folders under ``sweep`` (or ``sweep`` itself when it is one run's folder); empty ones too."""
+    """Job folders under ``sweep`` (or ``sweep`` itself when it is one run's folder); empty ones too.
+    A batched run's folder (``train.seeds``: ``batch.json``) stands for its seeds' run folders."""
+    batch = batch_runs(sweep)
+    if batch is not None:
+        return batch
     if any((sweep / m).exists() for m in ("summary.json", "metrics.csv", ".hydra")):
         return [sweep]
     jobs: list[Path] = []
@@ -374,7 +379,10 @@ def find_job_folders(sweep: Path) -> list[Path]:
             if not child.is_dir() or child.name.startswith("."):
                 continue
             names = {p.name for p in child.iterdir()}
-            if names & _JOB_MARKERS or not names:
+            batch = batch_runs(child)
+            if batch is not None:
+                jobs.extend(batch)
+            elif names & _JOB_MARKERS or not names:
                 jobs.append(child)
             elif depth < 3:
                 walk(child, depth + 1)

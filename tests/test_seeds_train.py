@@ -1,0 +1,112 @@
+"""``train.seeds``: a batched run end to end (one single run's folder per seed, read by the report,
+resumable per seed), its start-up checks, and one seed's run unchanged."""
+
+import json
+
+import pytest
+import torch
+import yaml
+from omegaconf import OmegaConf
+
+from tests.test_train import compose_run, rows
+from uavvlc.config import ConfigError
+from uavvlc.learn import checkpoint
+from uavvlc.report.sweep import read_sweep
+from uavvlc.train import train
+
+SEEDS = (3, 4)
+
+
+@pytest.fixture(scope="module")
+def batched(tmp_path_factory):
+    """A batched run of seeds 3 and 4, and the single runs of those seeds."""
+    root = tmp_path_factory.mktemp("seeds")
+    summary = train(compose_run("seed=3", "train.seeds=2"), root / "batch")
+    for seed in SEEDS:
+        train(compose_run(f"seed={seed}"), root / f"single{seed}")
+    return root, summary
+
+
+def test_every_seed_has_a_single_runs_folder(batched):
+    root, summary = batched
+    assert json.loads((root / "batch" / "batch.json").read_text()) == {"seeds": [3, 4], "runs": ["seed3", "seed4"]}
+    assert [run["frames"] for run in summary["runs"]] == [8, 8]
+    for seed in SEEDS:
+        folder = root / "batch" / f"seed{seed}"
+        config = OmegaConf.load(folder / "config.yaml")
+        assert config.seed == seed and config.train.seeds == 1
+        single = root / f"single{seed}"
+        assert (folder / "metrics.csv").read_text().splitlines()[0] == (
+            single / "metrics.csv"
+        ).read_text().splitlines()[0]
+        saved = json.loads((folder / "summary.json").read_text())
+        assert saved.keys() == json.loads((single / "summary.json").read_text()).keys()
+        assert saved["checkpoint"] == str(folder / "checkpoints" / "final.pt")
+        state = checkpoint.load(folder / "checkpoints" / "final.pt")
+        expected = checkpoint.load(single / "checkpoints" / "final.pt")
+        assert state.keys() == expected.keys() and state["config"] == expected["config"]
+        for key, value in expected["loss"].items():
+            assert state["loss"][key].shape == value.shape, key
+    mean = sum(run["final_eval"]["steady_reward"] for run in summary["runs"]) / 2
+    assert summary["final_eval"]["steady_reward"] == pytest.approx(mean)
+
+
+def test_seeds_follow_their_single_runs(batched):
+    """The same random streams: the random first frames agree with the single runs' to float
+    rounding (the env's batched reductions round apart), and the references exactly."""
+    root, _ = batched
+    for seed in SEEDS:
+        ours, theirs = rows(root / "batch" / f"seed{seed}"), rows(root / f"single{seed}")
+        assert len(ours) == len(theirs) == 8
+        assert [r[:3] for r in ours] == [r[:3] for r in theirs]  # frame, decisions, updates
+        for mine, single in zip(ours[:2], theirs[:2], strict=True):  # before the first update
+            assert [float(x) for x in mine if x] == pytest.approx([float(x) for x in single if x], rel=1e-4, abs=1e-5)
+        got = json.loads((root / "batch" / f"seed{seed}" / "summary.json").read_text())
+        expected = json.loads((root / f"single{seed}" / "summary.json").read_text())
+        for name in ("heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval"):
+            assert got[name] == expected[name], name
+
+
+def test_the_report_reads_a_batched_run_as_a_seed_sweep(batched):
+    root, _ = batched
+    sweep = read_sweep(root / "batch")
+    assert sorted(job.seed for job in sweep.jobs) == [3, 4]
+    assert all(job.ok for job in sweep.jobs)
+    overrides = (
+        yaml.safe_load((root / "batch" / "seed4" / ".hydra" / "overrides.yaml").read_text())
+        if (root / "batch" / "seed4" / ".hydra" / "overrides.yaml").exists()
+        else None
+    )
+    assert overrides is None or "seed=4" in overrides
+
+
+def test_a_seeds_checkpoint_resumes_as_a_single_run(tmp_path):
+    train(compose_run("seed=3", "train.seeds=2"), tmp_path / "batch", stop_after_frames=4)
+    folder = tmp_path / "batch" / "seed4"
+    last = folder / "checkpoints" / "last.pt"
+    assert checkpoint.load(last)["progress"]["frame"] == 4
+    resumed = train(compose_run(f"resume={last}", "seed=4"), folder)  # (a programmatic call compares every key)
+    assert resumed["frames"] == 8 and len(rows(folder)) == 8
+
+
+@pytest.mark.parametrize(
+    "overrides, allowed",
+    [
+        (["train.seeds=0"], "an integer >= 1"),
+        (["train.seeds=2", "design.demonstrations=40", "design.bc_weight=1.0"], "1 with design.demonstrations"),
+        (["train.seeds=2", "resume=x.pt"], "1 with resume="),
+    ],
+)
+def test_bad_seeds_fail_at_start_naming_the_key(tmp_path, overrides, allowed):
+    with pytest.raises(ConfigError, match=rf"train\.seeds=.*{allowed}"):
+        train(compose_run(*overrides), tmp_path)
+    assert not any(tmp_path.iterdir())
+
+
+def test_one_seed_is_the_single_run(tmp_path):
+    train(compose_run("seed=3", "train.seeds=1"), tmp_path / "one")
+    train(compose_run("seed=3"), tmp_path / "plain")
+    assert rows(tmp_path / "one") == rows(tmp_path / "plain")
+    assert not (tmp_path / "one" / "batch.json").exists()
+    loaded = [checkpoint.load(tmp_path / d / "checkpoints" / "final.pt")["loss"] for d in ("one", "plain")]
+    assert all(torch.equal(loaded[0][key], loaded[1][key]) for key in loaded[0])
