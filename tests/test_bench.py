@@ -1,10 +1,14 @@
 """Every option of ``python -m uavvlc.bench`` runs (tiny timings), and no option is left untried."""
 
+import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 
+from tests.test_train import TINY
 from uavvlc.bench import env as bench_env
+from uavvlc.bench import seeds as bench_seeds
 from uavvlc.bench.__main__ import main, make_parser
 
 REFERENCE = str(Path(__file__).with_name("reference.py"))
@@ -30,6 +34,23 @@ RUNS = {
     "env-one-decision-per-frame": ["env", *FAST_ENV, "--slots-per-decision", "100", "--reference", REFERENCE],
     "env-no-reference": ["env", *FAST_ENV],
     "train": ["train", *FAST_TRAIN, "--algos", "modified", "ddpg", "--sizes", "quick", "--threads", "1"],
+    # two tiny seeds batched against two separate runs (each a process of its own)
+    "seeds": [
+        "seeds",
+        "--seeds",
+        "2",
+        "--train",
+        "quick",
+        "--seed",
+        "5",
+        "--parallel",
+        "2",
+        "--batched-threads",
+        "1",
+        *(item for override in TINY for item in ("--override", override) if "progress" not in override),
+        "--out",
+        tempfile.mkdtemp(prefix="uavvlc-test-bench-seeds-"),
+    ],
 }
 
 
@@ -46,7 +67,12 @@ def test_every_option_of_every_subcommand_is_run_here():
         assert options <= used, f"bench {name}: options not run by this test: {sorted(options - used)}"
 
 
-@pytest.mark.parametrize("name", list(RUNS))
+SLOW_RUNS = ("seeds",)  # real training processes: about a minute
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(name, marks=pytest.mark.slow) if name in SLOW_RUNS else name for name in RUNS]
+)
 def test_bench_runs(name, capsys):
     main(RUNS[name])
     out = capsys.readouterr().out
@@ -69,3 +95,15 @@ def test_every_slots_per_decision_choice_runs_with_the_reference():
 def test_a_missing_reference_file_is_one_clear_error(tmp_path):
     with pytest.raises(SystemExit, match="no such file"):
         main(["env", *FAST_ENV, "--reference", str(tmp_path / "missing.py")])
+
+
+def test_bench_seeds_times_each_n_batched_and_separately(monkeypatch, capsys, tmp_path):
+    """The table of ``bench seeds`` with a stand-in for the trainer (each run a bare process)."""
+    commands = []
+    monkeypatch.setattr(bench_seeds, "TRAIN", [sys.executable, "-c", "pass"])
+    original = bench_seeds.run_command
+    monkeypatch.setattr(bench_seeds, "run_command", lambda *a: commands.append(a) or original(*a))
+    main(["seeds", "--seeds", "1,3", "--out", str(tmp_path)])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "seeds N" not in line]
+    assert [row.split("|")[1].strip() for row in rows] == ["1", "3"]
+    assert [c[0][-1] for c in commands] == ["train.seeds=1", "seed=0", "train.seeds=3", "seed=0", "seed=1", "seed=2"]

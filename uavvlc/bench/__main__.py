@@ -1,4 +1,4 @@
-"""``python -m uavvlc.bench env|train [options]``; ``--help`` lists the options."""
+"""``python -m uavvlc.bench env|train|seeds [options]``; ``--help`` lists the options."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 
 import torch
 
-from uavvlc.bench import env, updates
+from uavvlc.bench import env, seeds, updates
 
 
 def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
@@ -17,6 +17,7 @@ def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentP
     sub = parser.add_subparsers(dest="what", required=True)
     env.add_arguments(sub.add_parser("env", help="env.rollout throughput (beside the scalar reference: --reference)"))
     updates.add_arguments(sub.add_parser("train", help="one update of each algorithm against two baselines"))
+    seeds.add_arguments(sub.add_parser("seeds", help="train.seeds=N in one process against N separate runs"))
     for name in ("env", "train"):
         sub.choices[name].add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     return parser, dict(sub.choices)
@@ -26,12 +27,10 @@ def main(argv: list[str] | None = None) -> None:
     parser, _ = make_parser()
     args = parser.parse_args(argv)
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # storage-initialization notices
-    if args.threads:
+    if getattr(args, "threads", None):  # seeds: every run its own process, its threads its own
         torch.set_num_threads(args.threads)
-    if args.what == "env":
-        env.bench_env(args)
-    else:
-        updates.bench_train(args)
+    benches = {"env": env.bench_env, "train": updates.bench_train, "seeds": seeds.bench_seeds}
+    benches[args.what](args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,70 @@
+"""``python -m uavvlc.bench seeds``: N seeds in one process (``train.seeds=N``) against N separate runs.
+
+For each N of ``--seeds``, in one sitting: the wall time of one ``python -m uavvlc.train`` with
+``train.seeds=N`` (``--batched-threads`` torch threads), and of the N single runs of the same
+seeds, ``--parallel`` at a time on one thread each (two on a 2-core machine: its best for separate
+runs). Every run is its own process, started as a user starts it, so the times include start-up,
+the periodic and final evaluations and the references (a batched run evaluates the references
+once). ``--override`` adds training overrides to both (e.g. a shorter ``train.total_decisions``
+with the same per-frame work). The table is Markdown; the run folders go under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from uavvlc.bench.timing import ratio
+
+TRAIN = [sys.executable, "-m", "uavvlc.train"]
+
+
+def run_command(overrides: list[str], folder: Path, threads: int) -> list[str]:
+    """A training run's command line, quiet, in ``folder``."""
+    return [*TRAIN, *overrides, "progress=false", f"train.threads={threads}", f"hydra.run.dir={folder}"]
+
+
+def wall_time(commands: list[list[str]], parallel: int) -> float:
+    """Seconds to run ``commands``, ``parallel`` at a time (each in its own process); a failed run raises."""
+    start, pending, running = time.perf_counter(), list(commands), []
+    while pending or running:
+        while pending and len(running) < parallel:
+            command = pending.pop(0)
+            running.append((command, subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+        command, process = running.pop(0)
+        _, err = process.communicate()
+        if process.returncode:
+            raise RuntimeError(f"bench seeds: {' '.join(command)} failed:\n{err.decode()[-2000:]}")
+    return time.perf_counter() - start
+
+
+def bench_seeds(args: argparse.Namespace) -> None:
+    out = Path(args.out or tempfile.mkdtemp(prefix="uavvlc-bench-seeds-"))
+    base = [f"train={args.train}", f"seed={args.seed}", *args.override]
+    print(f"train={args.train} {' '.join(args.override)}; separate runs {args.parallel} at a time on 1 thread each;")
+    print(f"the batched run on {args.batched_threads or 'torch default'} threads; run folders under {out}\n")
+    print("| seeds N | one process, train.seeds=N (s) | N separate runs (s) | speed-up | s per seed, batched |")
+    print("|---|---|---|---|---|")
+    for n in args.seeds:
+        batched_dir = out / f"batched_{n}"
+        batched = wall_time([run_command([*base, f"train.seeds={n}"], batched_dir, args.batched_threads)], 1)
+        singles = [
+            run_command([*base[:1], f"seed={args.seed + k}", *args.override], out / f"separate_{n}" / f"seed{k}", 1)
+            for k in range(n)
+        ]
+        separate = wall_time(singles, args.parallel)
+        print(f"| {n} | {batched:.1f} | {separate:.1f} | {ratio(separate / batched)} | {batched / n:.1f} |", flush=True)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seeds", type=lambda s: [int(x) for x in s.split(",")], default=[1, 2, 5, 10])
+    parser.add_argument("--train", default="quick", help="the train preset (conf/train/)")
+    parser.add_argument("--seed", type=int, default=0, help="the first seed")
+    parser.add_argument("--parallel", type=int, default=2, help="separate runs at a time")
+    parser.add_argument("--batched-threads", type=int, default=0, help="the batched run's torch threads (0: default)")
+    parser.add_argument("--override", action="append", default=[], help="a training override for every run")
+    parser.add_argument("--out", default=None, help="where the run folders go (default: a temporary folder)")
