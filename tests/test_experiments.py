@@ -33,12 +33,18 @@ def jobs_of(experiment, *overrides):
     return cfg, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
 
 
+def seeds_of(cfg, jobs):
+    """The seeds every job trains: no seed is swept, each job trains seed .. seed + train.seeds - 1."""
+    assert not any("seed" in job for job in jobs)
+    return list(range(cfg.seed, cfg.seed + cfg.train.seeds))
+
+
 @pytest.mark.parametrize("budget,seeds", [("quick", 3), ("paper", 5)])
 def test_alpha_sweep(budget, seeds):
     cfg, jobs = jobs_of("alpha_sweep", f"budget={budget}")
-    assert len(jobs) == 6 * seeds
+    assert len(jobs) == 6  # one job per variant, training all its seeds (train.seeds)
     assert sorted({float(j["scenario.alpha"]) for j in jobs}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
-    assert sorted({int(j["seed"]) for j in jobs}) == list(range(seeds))
+    assert seeds_of(cfg, jobs) == list(range(seeds))
     assert cfg.experiment == "alpha_sweep"
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
     if budget == "paper":  # SPEC 8: the paper's sizes and budget
@@ -49,32 +55,32 @@ def test_alpha_sweep(budget, seeds):
 
 
 def test_min_rate_sweep_is_log_spaced_past_where_it_binds():
-    _, jobs = jobs_of("min_rate_sweep")
+    cfg, jobs = jobs_of("min_rate_sweep")
     rates = sorted({float(j["scenario.min_user_rate"]) for j in jobs})
     assert rates[0] == 100.0 and rates[-1] >= 1e7  # from the default 0.1 kb/s to past a link's rate
     ratios = {round(b / a, 6) for a, b in zip(rates, rates[1:], strict=False)}
     assert ratios == {10.0}
-    assert len(jobs) == len(rates) * 3
+    assert len(jobs) == len(rates) and seeds_of(cfg, jobs) == [0, 1, 2]
 
 
 def test_algorithms():
-    _, jobs = jobs_of("algorithms")
+    cfg, jobs = jobs_of("algorithms")
     # SPEC 10's E3: the four algorithms, `modified` with both global rewards [D12]
     assert sorted({j["algo"] for j in jobs}) == ["ddpg", "dec_maddpg", "maddpg", "modified", "modified_team"]
-    assert len(jobs) == 15
+    assert len(jobs) == 5 and seeds_of(cfg, jobs) == [0, 1, 2]
 
 
 def test_comp_at_five_uavs_fifteen_users():
     cfg, jobs = jobs_of("comp")
     assert (cfg.scenario.num_uavs, cfg.scenario.num_users) == (5, 15)
     assert sorted({j["scenario.comp"] for j in jobs}) == ["False", "True"]
-    assert len(jobs) == 6
+    assert len(jobs) == 2
 
 
 def test_grid():
     _, jobs = jobs_of("grid")
     combos = {(j["scenario.num_uavs"], j["scenario.num_users"], j["scenario.alpha"], j["scenario.comp"]) for j in jobs}
-    assert len(combos) == 2 * 2 * 2 * 2 and len(jobs) == 16 * 3
+    assert len(combos) == 2 * 2 * 2 * 2 and len(jobs) == 16
 
 
 def test_motion_at_alpha_08():
@@ -123,6 +129,20 @@ def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
     assert "2 ok" in text and "seed" in text
 
 
+@pytest.mark.slow
+def test_a_multirun_of_batched_seeds_reads_as_a_seed_sweep(tmp_path):
+    """One job per variant, each training two seeds in one process: the report reads four runs."""
+    folders, _ = multirun(tmp_path, "joblib", ["scenario.alpha=0.2,0.8", "train.seeds=2"])
+    assert len(folders) == 2
+    for folder in folders:
+        assert sorted(p.name for p in folder.iterdir() if p.name.startswith("seed")) == ["seed0", "seed1"]
+    from uavvlc.report import main as report
+
+    report([str(tmp_path), "--no-trajectory"])
+    text = (tmp_path / "report.md").read_text()
+    assert "4 ok" in text, text[:2000]
+
+
 def test_a_failing_job_does_not_stop_the_others(tmp_path):
     # the others go on, and the sweep's exit status says a job failed
     folders, done = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"], status=1)
@@ -141,12 +161,12 @@ def test_a_failing_job_does_not_stop_the_others(tmp_path):
 def test_standard_budget(experiment, seeds):
     # issue 11: train=standard; 5 seeds for E3, E4, E6, 3 for the many-variant E1, E2, E5
     cfg, jobs = jobs_of(experiment, "budget=standard")
-    assert sorted({int(j["seed"]) for j in jobs}) == list(range(seeds))
+    assert seeds_of(cfg, jobs) == list(range(seeds))
     assert cfg.train.total_decisions == 120_000 and cfg.train.threads == 1 and cfg.progress is False
 
 
 def test_sweep_part_by_command_line():
     # a sweep split into parts: a swept key fixed on the command line runs only that part
     _, jobs = jobs_of("grid", "budget=standard", "scenario.num_uavs=3")
-    assert {j["scenario.num_uavs"] for j in jobs} == {"3"} and len(jobs) == 8 * 3
+    assert {j["scenario.num_uavs"] for j in jobs} == {"3"} and len(jobs) == 8
     assert {j["budget"] for j in jobs} == {"standard"}

@@ -69,9 +69,13 @@ def check(cfg: dict, overrides: list[str]) -> dict:
             problems.append(f"{key}={cfg[key]!r}: allowed an integer >= {low}")
     if not (isinstance(cfg["sound_closure"], int | float) and 0 < cfg["sound_closure"] <= 1):
         problems.append(f"sound_closure={cfg['sound_closure']!r}: allowed a number in (0, 1]")
-    fixed = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment")]
+    fixed = [
+        o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment", "train.seeds")
+    ]
     if fixed:
-        problems.append(f"{fixed}: the ladder sets scenario=, seed= and experiment= itself (use rungs=, seeds=)")
+        problems.append(
+            f"{fixed}: the ladder sets scenario=, seed=, train.seeds= and experiment= itself (use rungs=, seeds=)"
+        )
     if problems:
         raise ConfigError("invalid ladder arguments:\n  " + "\n  ".join(problems))
     return cfg
@@ -121,9 +125,10 @@ def sweep_dir(overrides: list[str]) -> tuple[Path, list[str]]:
 
 def launch(cfg: dict, overrides: list[str]) -> int:
     """The multirun over rungs and seeds; its exit status (1 when a job failed)."""
-    seeds = ",".join(str(cfg["first_seed"] + i) for i in range(cfg["seeds"]))
+    # one job per rung, training its seeds in one process (train.seeds: one run folder per seed)
     command = [sys.executable, "-m", "uavvlc.train", "-m", "+experiment=ladder"]
-    command += [f"scenario={','.join(cfg['rungs'])}", f"seed={seeds}", *overrides]
+    command += [f"scenario={','.join(cfg['rungs'])}", f"seed={cfg['first_seed']}", f"train.seeds={cfg['seeds']}"]
+    command += overrides
     print("+", shlex.join(command[1:]), flush=True)
     return subprocess.run(command, check=False).returncode
 

@@ -3,7 +3,5 @@
 defaults:
   - override /train: paper
 progress: false
-hydra:
-  sweeper:
-    params:
-      seed: 0,1,2,3,4
+train:
+  seeds: 5  # seeds 0 .. 4 of every variant in one job (train.seeds: one process)

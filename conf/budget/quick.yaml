@@ -3,12 +3,9 @@
 # about 30 minutes on a 2-core machine with hydra/launcher=joblib (two jobs at a time). Too small
 # to judge effects of a few percent: the report says so through its intervals.
 train:
+  seeds: 3  # seeds 0 .. 2 of every variant in one job (train.seeds: one process)
   total_decisions: 8000
   threads: 1
   eval_every_frames: 20
   checkpoint_every_frames: 50
 progress: false
-hydra:
-  sweeper:
-    params:
-      seed: 0,1,2

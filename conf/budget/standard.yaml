@@ -9,7 +9,5 @@ defaults:
   - optional /budget_seeds@_global_: standard_${experiment}
   - override /train: standard
 progress: false
-hydra:
-  sweeper:
-    params:
-      seed: 0,1,2,3,4
+train:
+  seeds: 5  # seeds 0 .. 4 of every variant in one job (train.seeds: one process)

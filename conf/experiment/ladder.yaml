@@ -1,7 +1,8 @@
 # @package _global_
-# The learning ladder [D16], launched by python -m uavvlc.ladder (which adds scenario=L1,... and
-# seed=0,1,... and writes ladder.md / ladder.csv into the sweep folder). Jobs on one thread each,
-# as many at a time as joblib sees cores; hydra/launcher=slurm on a cluster.
+# The learning ladder [D16], launched by python -m uavvlc.ladder (which adds scenario=L1,..., seed=
+# and train.seeds=: one job per rung, its seeds in one process, and writes ladder.md / ladder.csv
+# into the sweep folder). Jobs on one thread each, as many at a time as joblib sees cores;
+# hydra/launcher=slurm on a cluster.
 defaults:
   - override /hydra/launcher: joblib
 

@@ -1,7 +1,8 @@
 # @package _global_
 # The hyperparameter search of docs/results/tuning/: Hydra's Optuna sweeper (TPE) maximizes the
 # steady-state whole-episode evaluation reward ([D14], what `python -m uavvlc.train` returns) of
-# `modified` on the default scenario, one seed per trial, two trials at a time on one thread each.
+# `modified` on the default scenario, scored on its mean over the seeds 0 .. train.seeds - 1 of each
+# trial (trained in one process, uavvlc/learn/seed_batch.py), two trials at a time on one thread each.
 # python -m uavvlc.train -m +experiment=tuning [hydra.sweeper.n_trials=N]
 # The study lives in memory (hydra-optuna-sweeper pins optuna 2.10, whose sqlite storage did not
 # work in this environment): every trial's numbers are in its run folder.
@@ -14,6 +15,7 @@ experiment: tuning
 progress: false
 train:
   threads: 1
+  seeds: 3
   total_decisions: 60000
   eval_every_frames: 50
 hydra:

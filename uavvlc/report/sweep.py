@@ -413,18 +413,30 @@ def read_plan(sweep: Path) -> SweepPlan | None:
         key, value = parse_override(text)
         dims[key] = expand_sweep_value(value)
     experiment = data.get("experiment") or (dims.get("experiment") or [None])[0]
-    seeds = None
-    if dims.get("seed"):
-        try:
-            seeds = [int(float(s)) for s in dims["seed"]]
-        except ValueError:
-            seeds = None
+    seeds = planned_seeds(dims, data)
     kept = {k: v for k, v in dims.items() if not _ignored(k)}
     variants = None
     if all(v is not None for v in kept.values()):
         names = sorted(kept)
         variants = [tuple(zip(names, combo, strict=True)) for combo in itertools.product(*(kept[n] for n in names))]
     return SweepPlan(str(experiment) if experiment else None, variants, seeds)
+
+
+def planned_seeds(dims: dict, data: dict) -> list[int] | None:
+    """The seeds a sweep meant to run: its ``seed`` values, each with its ``train.seeds`` batch
+    (``seed .. seed + N - 1``; the value swept or the config's), None when not expandable."""
+    if any(key in dims and dims[key] is None for key in ("seed", "train.seeds")):
+        return None  # swept by a value the report cannot expand
+    try:
+        firsts = [int(float(s)) for s in dims.get("seed") or [lookup(data, "seed") or 0]]
+        batches = dims.get("train.seeds") or [lookup(data, "train.seeds") or 1]
+        sizes = {int(float(n)) for n in batches}
+    except (TypeError, ValueError):
+        return None
+    if len(sizes) != 1 or (not dims.get("seed") and sizes == {1}):
+        return None
+    (size,) = sizes
+    return sorted({first + k for first in firsts for k in range(size)})
 
 
 @dataclass
