@@ -243,11 +243,7 @@ class UavVlcEnv(EnvBase):
             action = self._uniform_action(B)
         else:  # block k from its stream (a batched run: each seed's random actions its own)
             blocks = self.action_generator
-            parts = []
-            for block in range(blocks.blocks):
-                with blocks.as_global(block):
-                    parts.append(self._uniform_action(B // blocks.blocks))
-            action = torch.cat(parts)
+            action = torch.cat([self._uniform_action(B // blocks.blocks, g) for g in blocks.generators])
         draw = TensorDict({(GROUP, "action"): action}, batch_size=self.batch_size, device=self.device)
         if tensordict is None:
             return draw
@@ -272,10 +268,10 @@ class UavVlcEnv(EnvBase):
         return draw(self.cfg, source, **kwargs)
 
     # helpers ----------------------------------------------------------------------------------
-    def _uniform_action(self, batch: int) -> torch.Tensor:
-        """``[batch, F, 3 + 2M]`` uniform in [-1, 1] from torch's global generator."""
+    def _uniform_action(self, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """``[batch, F, 3 + 2M]`` uniform in [-1, 1] from ``generator`` (None: torch's global one)."""
         shape = (batch, self.cfg.num_uavs, self.cfg.action_dim)
-        action = torch.empty(shape, dtype=self.dtype, device=self.device).uniform_()
+        action = torch.empty(shape, dtype=self.dtype, device=self.device).uniform_(generator=generator)
         return action.mul_(ACTION_HIGH - ACTION_LOW).add_(ACTION_LOW)
 
     def _checked_action(self, action: torch.Tensor) -> torch.Tensor:

@@ -70,21 +70,29 @@ class Experiment:
     ):
         self.run, self.out = run, Path(output_dir)
         self.run_files = dict(run_files or {})  # the run's Hydra metadata (.hydra/*), kept in checkpoints
-        self.stop_after_frames = stop_after_frames  # acts like a SIGTERM after that many frames (tests)
-        hp = run.train
-        if hp.threads:
-            torch.set_num_threads(hp.threads)
+        self._setup_schedule(stop_after_frames)
         torch.manual_seed(run.seed)
-        self.decisions_per_frame = hp.num_envs * run.scenario.decisions_per_frame  # one collector batch
-        self.total_frames = max(1, hp.total_decisions // self.decisions_per_frame)
-        self.anneal_frames = max(1, int(hp.exploration_anneal_fraction * self.total_frames))
-        self.progress = Progress()
         self._setup_task()
         self._setup_algorithm()
         self._setup_exploration()
         self._setup_targets()
         self._setup_buffer()
         self.table = CsvTable(self.out / "metrics.csv")
+        self._setup_run_state(signals)
+
+    # -- setup ---------------------------------------------------------------------------------
+    def _setup_schedule(self, stop_after_frames: int | None) -> None:
+        """Threads, the frames, the exploration's annealing, the counters (one seed's)."""
+        run, hp = self.run, self.run.train
+        self.stop_after_frames = stop_after_frames  # acts like a SIGTERM after that many frames (tests)
+        if hp.threads:
+            torch.set_num_threads(hp.threads)
+        self.decisions_per_frame = hp.num_envs * run.scenario.decisions_per_frame  # one collector batch
+        self.total_frames = max(1, hp.total_decisions // self.decisions_per_frame)
+        self.anneal_frames = max(1, int(hp.exploration_anneal_fraction * self.total_frames))
+        self.progress = Progress()
+
+    def _setup_run_state(self, signals: StopSignals | None) -> None:
         self.signals = signals or StopSignals()  # uavvlc.train's, entered before the run is set up
         self.stopped_by: str | None = None  # a signal's name, or stop_after_frames
         self.update_time = 0.0
@@ -92,7 +100,6 @@ class Experiment:
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
         self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
 
-    # -- setup ---------------------------------------------------------------------------------
     def _setup_task(self) -> None:
         run, hp = self.run, self.run.train
         # under partial control [D15] each env is wrapped by HeuristicControl (the agents' part only)
@@ -307,21 +314,31 @@ class Experiment:
 
     def _train_on(self, data, start: float) -> dict:
         """Store one frame, run the updates it is owed, and return its metrics row."""
-        hp, progress = self.run.train, self.progress
+        progress = self.progress
         stored = data if self.nstep is None else self.nstep(data)  # n - 1 steps late with n-step targets
         if stored.numel():
             self.buffer.extend(stored.select(*self.loss.in_keys).reshape(-1))
         progress.decisions += data.numel()
         progress.frame += 1
-        losses: dict[str, float] = {}
-        if progress.decisions >= hp.init_random_decisions and len(self.buffer) >= hp.batch_size:
-            progress.owed_updates += hp.updates_per_decision * self.decisions_per_frame
-            due = int(progress.owed_updates)
-            progress.owed_updates -= due
-            losses = self._update(due)
+        due = self._due_updates()
+        losses = self._update(due) if due is not None else {}
         self.noise.sigma.fill_(self._sigma(progress.frame))
         self.collector.update_policy_weights_()
-        elapsed = time.perf_counter() - start
+        return self._row(data, losses, time.perf_counter() - start)
+
+    def _due_updates(self) -> int | None:
+        """The updates this frame owes (None before the random decisions and a batch's worth are in)."""
+        hp, progress = self.run.train, self.progress
+        if progress.decisions < hp.init_random_decisions or len(self.buffer) < hp.batch_size:
+            return None
+        progress.owed_updates += hp.updates_per_decision * self.decisions_per_frame
+        due = int(progress.owed_updates)
+        progress.owed_updates -= due
+        return due
+
+    def _row(self, data, losses: dict[str, float], elapsed: float) -> dict:
+        """One frame's metrics row of the scenarios ``data`` (one seed's) and its last update's losses."""
+        progress = self.progress
         row = {"frame": progress.frame, "decisions": progress.decisions, "updates": progress.updates}
         row |= env_metrics(data, "train/") | {f"train/{k}": v for k, v in losses.items()}
         row |= {"decisions_per_s": progress.decisions / elapsed, "updates_per_s": progress.updates / elapsed}
@@ -329,9 +346,14 @@ class Experiment:
         return row
 
     def _update(self, due: int) -> dict[str, float]:
+        terms = self._run_updates(self.buffer, due)
+        return summarize(terms) if terms is not None else {}
+
+    def _run_updates(self, buffer, due: int):
+        """``due`` updates on batches of ``buffer``; the last one's outputs (None: none was done)."""
         tic = time.perf_counter()
         try:
-            terms, done = self.updater.run(self.buffer, due, should_stop=lambda: self.signals.stop_requested)
+            terms, done = self.updater.run(buffer, due, should_stop=lambda: self.signals.stop_requested)
         except NonFiniteLoss as err:
             self.progress.updates = self.updater.updates  # the parameters are those before the bad update
             raise NonFiniteLoss(f"{err}: stopped; {self._last_good_after_bad_loss()}") from None
@@ -339,7 +361,7 @@ class Experiment:
         self.progress.updates = self.updater.updates
         self._check_weights("after this frame's updates")
         self.update_time += time.perf_counter() - tic
-        return summarize(terms) if terms is not None else {}
+        return terms
 
     def _last_good_after_bad_loss(self) -> str:
         """The loss was checked before its step: the weights are finite unless an earlier step broke them."""
@@ -348,14 +370,9 @@ class Experiment:
         return self._keep_last_good()
 
     def _log(self, row: dict, dashboard, bar: ProgressBar) -> None:
-        frames_per_episode = self.run.scenario.frames_per_episode
-        if self.progress.frame % frames_per_episode == 0:  # an episode ended: its means
-            episode = self.table.rows[max(0, len(self.table.rows) - frames_per_episode + 1) :] + [row]
-            for key in [k for k in row if k.startswith("train/")]:
-                values = [r[key] for r in episode if key in r]
-                row[f"episode/{key[6:]}"] = sum(values) / len(values)
+        self._episode_means(self.table.rows, row)
         frame = self.progress.frame
-        if frame % self.run.train.eval_every_frames == 0 or frame == self.total_frames:
+        if self._evaluates(frame):
             row |= {
                 f"eval/{k}": v
                 for k, v in evaluate(self.loss.actor_network, self.eval_env, self.run.train.eval_seed).items()
@@ -365,14 +382,31 @@ class Experiment:
             dashboard.log_metrics({k: v for k, v in row.items() if k != "frame"}, step=frame)
         bar.update(row)
 
-    def _checkpoint_or_stop(self) -> bool:
+    def _episode_means(self, rows: list[dict], row: dict) -> None:
+        """At an episode's last frame, ``row`` gains the episode's means (``rows``: the frames before)."""
+        frames_per_episode = self.run.scenario.frames_per_episode
+        if self.progress.frame % frames_per_episode == 0:  # an episode ended: its means
+            episode = rows[max(0, len(rows) - frames_per_episode + 1) :] + [row]
+            for key in [k for k in row if k.startswith("train/")]:
+                values = [r[key] for r in episode if key in r]
+                row[f"episode/{key[6:]}"] = sum(values) / len(values)
+
+    def _evaluates(self, frame: int) -> bool:
+        """Whether a periodic evaluation follows ``frame``."""
+        return frame % self.run.train.eval_every_frames == 0 or frame == self.total_frames
+
+    def _stops(self) -> bool:
+        """A periodic checkpoint when due; whether the run stops here (a signal, or stop_after_frames)."""
         if self.progress.frame % self.run.train.checkpoint_every_frames == 0:
             self.save("last.pt")
         if self.signals.stop_requested:
             self.stopped_by = self.signals.received
         elif self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
             self.stopped_by = "stop_after_frames"
-        if not self.stopped_by:
+        return bool(self.stopped_by)
+
+    def _checkpoint_or_stop(self) -> bool:
+        if not self._stops():
             return False
         path = self.save("last.pt")
         print(

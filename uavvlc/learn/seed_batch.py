@@ -28,17 +28,16 @@ from uavvlc.learn import checkpoint
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate_seeds
-from uavvlc.learn.experiment import Experiment, Progress
+from uavvlc.learn.experiment import Experiment
 from uavvlc.learn.exploration import SeedGaussianNoise
-from uavvlc.learn.metrics import CsvTable, env_metrics
+from uavvlc.learn.metrics import CsvTable
 from uavvlc.learn.models import ACTION
-from uavvlc.learn.nstep import NStepReturns
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
 from uavvlc.learn.summary import run_summary
 from uavvlc.learn.torchrl_adapter import collector_carrier
-from uavvlc.learn.update import NonFiniteLoss, Updater, build_loss, summarize_seeds
+from uavvlc.learn.update import Updater, build_loss, summarize_seeds
 
 
 @dataclass
@@ -62,33 +61,16 @@ class SeedBatch(Experiment):
             for run, out, own in zip(runs, outs, files, strict=True)
         ]
         self.seeds = len(runs)
-        run = self.run = runs[0]
+        self.run = runs[0]  # the seeds' configs differ in their seed only
         self.out = Path(outs[0]).parent  # the batch's folder (Hydra's run folder)
         self.run_files = {}
-        self.stop_after_frames = stop_after_frames
-        hp = run.train
-        if hp.threads:
-            torch.set_num_threads(hp.threads)
-        self.decisions_per_frame = hp.num_envs * run.scenario.decisions_per_frame  # one seed's
-        self.total_frames = max(1, hp.total_decisions // self.decisions_per_frame)
-        self.anneal_frames = max(1, int(hp.exploration_anneal_fraction * self.total_frames))
-        self.progress = Progress()
+        self._setup_schedule(stop_after_frames)  # every seed's alike
         self._setup_task()
         self._setup_algorithm()
         self._setup_exploration()
         self._setup_targets()
         self._setup_buffer()
         self._setup_run_state(signals)
-
-    def _setup_run_state(self, signals) -> None:
-        from uavvlc.learn.guards import StopSignals
-
-        self.signals = signals or StopSignals()
-        self.stopped_by = None
-        self.update_time = 0.0
-        self.start = None
-        self.resume_state = None
-        self.last_verified = None
 
     @property
     def seed_values(self) -> list[int]:
@@ -116,15 +98,19 @@ class SeedBatch(Experiment):
             stream.set_state(torch.get_rng_state())
             streams.append(stream)
         torch.set_rng_state(saved)
-        self.streams = BlockGenerator(streams)
+        self.streams = BlockGenerator(streams)  # what torch's global generator is to a single run
+        # where draws on the device's tensors come from: these streams on CPU; on another device
+        # generators of its own, seeded by the seeds (independent, not a single run's numbers)
+        on_cpu = torch.device(self.env.device).type == "cpu"
+        self.device_streams = self.streams if on_cpu else BlockGenerator.seeded(self.seed_values, self.env.device)
         self.template = singles[0].state_dict()  # the format of a seed's loss state
         self.loss = build_loss(
-            self.env, run.algo, run.train, self.split, seeds=self.seeds, noise_generator=self.streams
+            self.env, run.algo, run.train, self.split, seeds=self.seeds, noise_generator=self.device_streams
         )
         load_seed_loss_states(self.loss, [single.state_dict() for single in singles])
         self.demonstrations = None  # refused with train.seeds > 1 (uavvlc.learn.config)
         self.updater = Updater(self.loss, run.algo, run.train, streams=self.streams, names=self.seed_values)
-        getattr(self.env, "base_env", self.env).action_generator = self.streams  # random first actions: per seed
+        getattr(self.env, "base_env", self.env).action_generator = self.device_streams  # the random first actions
 
     def _setup_exploration(self) -> None:
         hp = self.run.train
@@ -134,12 +120,8 @@ class SeedBatch(Experiment):
             sigma_end=float(hp.exploration_sigma_end),
             annealing_num_steps=self.anneal_frames,
             action_key=ACTION,
-            generator=self.streams,
+            generator=self.device_streams,
         )
-
-    def _setup_targets(self) -> None:
-        hp = self.run.train
-        self.nstep = NStepReturns(hp.n_step, hp.gamma) if hp.n_step > 1 else None
 
     def _setup_buffer(self) -> None:
         size, device = self.run.train.buffer_size, self.env.device
@@ -197,55 +179,25 @@ class SeedBatch(Experiment):
     # -- the loop ------------------------------------------------------------------------------
     def _train_on(self, data, start: float) -> list[dict]:
         """Store one frame in each seed's buffer, run the updates they are owed; every seed's row."""
-        hp, progress = self.run.train, self.progress
+        progress = self.progress
         stored = data if self.nstep is None else self.nstep(data)
         if stored.numel():
             for buffer, part in zip(self.buffers, stored.chunk(self.seeds), strict=True):
                 buffer.extend(part.select(*self.loss.in_keys).reshape(-1))
         progress.decisions += data.numel() // self.seeds
         progress.frame += 1
-        losses = [{} for _ in self.members]
-        if progress.decisions >= hp.init_random_decisions and len(self.buffer) >= hp.batch_size:
-            progress.owed_updates += hp.updates_per_decision * self.decisions_per_frame
-            due = int(progress.owed_updates)
-            progress.owed_updates -= due
-            losses = self._update(due)
+        due = self._due_updates()  # every seed's alike (self.buffer: seed 0's, as full as the others)
+        terms = self._run_updates(self.buffers, due) if due is not None else None
+        losses = [{}] * self.seeds if terms is None else summarize_seeds(terms, self.seeds, self.loss.expanded_outputs)
         self.noise.sigma.fill_(self._sigma(progress.frame))
         self.collector.update_policy_weights_()
         elapsed = time.perf_counter() - start
-        rows = []
-        for part, own in zip(data.chunk(self.seeds), losses, strict=True):
-            row = {"frame": progress.frame, "decisions": progress.decisions, "updates": progress.updates}
-            row |= env_metrics(part, "train/") | {f"train/{k}": v for k, v in own.items()}
-            row |= {"decisions_per_s": progress.decisions / elapsed, "updates_per_s": progress.updates / elapsed}
-            row["exploration_sigma"] = float(self.noise.sigma)
-            rows.append(row)
-        return rows
-
-    def _update(self, due: int) -> list[dict[str, float]]:
-        tic = time.perf_counter()
-        try:
-            terms, done = self.updater.run(self.buffers, due, should_stop=lambda: self.signals.stop_requested)
-        except NonFiniteLoss as err:
-            self.progress.updates = self.updater.updates
-            raise NonFiniteLoss(f"{err}: stopped; {self._last_good_after_bad_loss()}") from None
-        self.progress.owed_updates += due - done
-        self.progress.updates = self.updater.updates
-        self._check_weights("after this frame's updates")
-        self.update_time += time.perf_counter() - tic
-        if terms is None:
-            return [{} for _ in self.members]
-        return summarize_seeds(terms, self.seeds, self.loss.expanded_outputs)
+        return [self._row(part, own, elapsed) for part, own in zip(data.chunk(self.seeds), losses, strict=True)]
 
     def _log(self, rows: list[dict], dashboard, bar) -> None:
-        frames_per_episode, frame = self.run.scenario.frames_per_episode, self.progress.frame
         for member, row in zip(self.members, rows, strict=True):
-            if frame % frames_per_episode == 0:  # an episode ended: its means
-                episode = member.table.rows[max(0, len(member.table.rows) - frames_per_episode + 1) :] + [row]
-                for key in [k for k in row if k.startswith("train/")]:
-                    values = [r[key] for r in episode if key in r]
-                    row[f"episode/{key[6:]}"] = sum(values) / len(values)
-        if frame % self.run.train.eval_every_frames == 0 or frame == self.total_frames:
+            self._episode_means(member.table.rows, row)
+        if self._evaluates(self.progress.frame):
             results = evaluate_seeds(self.loss.actor_network, self.eval_env, self.run.train.eval_seed, self.seeds)
             for row, result in zip(rows, results, strict=True):
                 row |= {f"eval/{k}": v for k, v in result.items()}
@@ -254,13 +206,7 @@ class SeedBatch(Experiment):
         bar.update(rows[0])
 
     def _checkpoint_or_stop(self) -> bool:
-        if self.progress.frame % self.run.train.checkpoint_every_frames == 0:
-            self.save("last.pt")
-        if self.signals.stop_requested:
-            self.stopped_by = self.signals.received
-        elif self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
-            self.stopped_by = "stop_after_frames"
-        if not self.stopped_by:
+        if not self._stops():
             return False
         self.save("last.pt")
         resume = "\"resume='<seed folder>/checkpoints/last.pt'\" \"hydra.run.dir='<seed folder>'\""
@@ -295,7 +241,7 @@ class SeedBatch(Experiment):
         timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
         summaries = []
         for k, member in enumerate(self.members):
-            own = member.out / "checkpoints" / final.name if final is not None else None
+            own = self._own_checkpoint(member, final)
             summary = run_summary(
                 member.table.rows, evaluations[k] if evaluations else {}, own, timing, self.stopped_by, error
             )
@@ -303,6 +249,14 @@ class SeedBatch(Experiment):
             write_text_atomic(member.out / "summary.json", json.dumps(summary, indent=2))
             summaries.append(summary)
         return batch_summary(summaries)
+
+    @staticmethod
+    def _own_checkpoint(member: SeedRun, final: Path | None) -> Path | None:
+        """The seed's checkpoint of the one named ``final``; after non-finite numbers its last good one."""
+        if final is not None:
+            return member.out / "checkpoints" / final.name
+        good = member.out / "checkpoints" / "last_good.pt"
+        return good if good.is_file() else None
 
 
 def batch_summary(summaries: list[dict]) -> dict:
