@@ -155,8 +155,11 @@ def main(cfg: DictConfig) -> float | None:
         (output_dir / "error.txt").write_text(traceback.format_exc())
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
         return None
-    for run in summary.get("runs", [summary]):  # a batched run (train.seeds): every seed's line
-        print(summary_line(run))
+    if "runs" in summary:  # a batched run (train.seeds): every seed's line
+        for seed, run in zip(summary["seeds"], summary["runs"], strict=True):
+            print(f"seed {seed}: {summary_line(run)}")
+    else:
+        print(summary_line(summary))
     stopped_by_signal = summary["stopped_by"] in signal.Signals.__members__
     # 128 + N after signal N, so that a shell, or Hydra's basic launcher, runs nothing more; a job
     # under submitit (its own process) returns instead: submitit needs the job's result to finish

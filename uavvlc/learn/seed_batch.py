@@ -248,7 +248,7 @@ class SeedBatch(Experiment):
             member.out.mkdir(parents=True, exist_ok=True)
             write_text_atomic(member.out / "summary.json", json.dumps(summary, indent=2))
             summaries.append(summary)
-        return batch_summary(summaries)
+        return batch_summary(summaries, self.seed_values)
 
     @staticmethod
     def _own_checkpoint(member: SeedRun, final: Path | None) -> Path | None:
@@ -259,13 +259,20 @@ class SeedBatch(Experiment):
         return good if good.is_file() else None
 
 
-def batch_summary(summaries: list[dict]) -> dict:
-    """The batch's result: every seed's summary (``runs``) and the mean over the seeds of their final
-    evaluations (``final_eval``, None unless every seed has one), how the batch ended (the seeds' own)."""
+def batch_summary(summaries: list[dict], seeds: list[int]) -> dict:
+    """The batch's result: its ``seeds``, every seed's summary (``runs``) and the mean over the seeds
+    of their final evaluations (``final_eval``, None unless every seed has one), how the batch ended
+    (the seeds' own)."""
     finals = [summary["final_eval"] for summary in summaries]
     mean = None
     if all(finals):
         keys = [key for key in finals[0] if all(isinstance(f.get(key), int | float) for f in finals)]
         mean = {key: sum(f[key] for f in finals) / len(finals) for key in keys}
     first = summaries[0]
-    return {"runs": summaries, "final_eval": mean, "stopped_by": first["stopped_by"], "error": first["error"]}
+    return {
+        "seeds": list(seeds),
+        "runs": summaries,
+        "final_eval": mean,
+        "stopped_by": first["stopped_by"],
+        "error": first["error"],
+    }
