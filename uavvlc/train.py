@@ -32,7 +32,7 @@ from uavvlc.learn.run_folder import (
     write_text_atomic,
 )
 from uavvlc.learn.seed_batch import SeedBatch
-from uavvlc.learn.seed_runs import seed_folders, seed_run_files, seed_runs, write_seed_folders
+from uavvlc.learn.seed_runs import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
 from uavvlc.learn.summary import summary_line
 from uavvlc.learn.update import NonFiniteLoss
 
@@ -153,6 +153,9 @@ def main(cfg: DictConfig) -> float | None:
         # in a sweep, one failed job must not stop or corrupt the others: record it and go on
         # (the report marks a job folder with error.txt and no summary.json as failed)
         (output_dir / "error.txt").write_text(traceback.format_exc())
+        for folder in batch_runs(output_dir) or []:  # a batched run's seeds failed with it
+            if folder.is_dir():
+                (folder / "error.txt").write_text(traceback.format_exc())
         print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
         return None
     if "runs" in summary:  # a batched run (train.seeds): every seed's line
