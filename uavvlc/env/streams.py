@@ -47,12 +47,6 @@ class BlockGenerator:
             raise ValueError(f"BlockGenerator: shape {list(shape)} does not split into {self.blocks} blocks on dim 0")
         return (shape[0] // self.blocks, *shape[1:])
 
-    def manual_seed(self, seed: int) -> BlockGenerator:
-        """Every block from ``seed`` (the same scenarios in every block: held-out evaluations)."""
-        for generator in self.generators:
-            generator.manual_seed(int(seed))
-        return self
-
     def get_state(self) -> list[torch.Tensor]:
         return [generator.get_state() for generator in self.generators]
 
