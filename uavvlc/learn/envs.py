@@ -28,7 +28,9 @@ class ControlledEnv(TransformedEnv):
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
         blocks = self.base_env.action_generator
-        if blocks is None:
+        # TorchRL's specs draw from torch's global generator, which only a CPU stream can stand in
+        # for: on another device every seed's draws then come from the device's global generator
+        if blocks is None or blocks.generators[0].device.type != "cpu":
             return EnvBase.rand_action(self, tensordict)
         spec, size = self.full_action_spec, self.batch_size[0] // blocks.blocks
         parts = []
