@@ -357,3 +357,13 @@ def test_ladder_refuses_bad_arguments_before_any_work(tmp_path):
         with pytest.raises(SystemExit, match=match):
             ladder.main([*argv, f"cache_dir={tmp_path}"])
     assert not list(tmp_path.iterdir())
+
+
+def test_ladder_batches_seeds_unless_the_design_is_not_batched():
+    from uavvlc import ladder
+
+    cfg = {"first_seed": 4, "seeds": 3}
+    plain = ladder.compose_runs(["L1"], [])
+    assert ladder.seed_overrides(cfg, plain) == ["seed=4", "train.seeds=3"]
+    demos = ladder.compose_runs(["L1", "L2"], ["design.demonstrations=100", "design.bc_weight=1.0"])
+    assert ladder.seed_overrides(cfg, demos) == ["seed=4,5,6"]

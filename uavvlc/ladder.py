@@ -29,7 +29,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from uavvlc.config import ConfigError
-from uavvlc.learn.config import CONF_DIR, RunConfig, register_configs
+from uavvlc.learn.config import CONF_DIR, RunConfig, not_batched, register_configs
 from uavvlc.learn.references import heuristic_margin_scan
 from uavvlc.learn.run_config import to_run_config
 from uavvlc.report.ladder import rung_of, write_tables
@@ -69,9 +69,13 @@ def check(cfg: dict, overrides: list[str]) -> dict:
             problems.append(f"{key}={cfg[key]!r}: allowed an integer >= {low}")
     if not (isinstance(cfg["sound_closure"], int | float) and 0 < cfg["sound_closure"] <= 1):
         problems.append(f"sound_closure={cfg['sound_closure']!r}: allowed a number in (0, 1]")
-    fixed = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment")]
+    fixed = [
+        o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment", "train.seeds")
+    ]
     if fixed:
-        problems.append(f"{fixed}: the ladder sets scenario=, seed= and experiment= itself (use rungs=, seeds=)")
+        problems.append(
+            f"{fixed}: the ladder sets scenario=, seed=, train.seeds= and experiment= itself (use rungs=, seeds=)"
+        )
     if problems:
         raise ConfigError("invalid ladder arguments:\n  " + "\n  ".join(problems))
     return cfg
@@ -119,11 +123,19 @@ def sweep_dir(overrides: list[str]) -> tuple[Path, list[str]]:
     return folder, [*overrides, f"hydra.sweep.dir={folder}"]
 
 
-def launch(cfg: dict, overrides: list[str]) -> int:
+def seed_overrides(cfg: dict, runs: dict[str, RunConfig]) -> list[str]:
+    """One job per rung training its seeds in one process (``train.seeds``: one run folder per
+    seed), or one job per seed where the configuration is not batched (``not_batched``)."""
+    first, count = cfg["first_seed"], cfg["seeds"]
+    if any(not_batched(run) for run in runs.values()):
+        return [f"seed={','.join(str(first + k) for k in range(count))}"]
+    return [f"seed={first}", f"train.seeds={count}"]
+
+
+def launch(cfg: dict, overrides: list[str], runs: dict[str, RunConfig]) -> int:
     """The multirun over rungs and seeds; its exit status (1 when a job failed)."""
-    seeds = ",".join(str(cfg["first_seed"] + i) for i in range(cfg["seeds"]))
     command = [sys.executable, "-m", "uavvlc.train", "-m", "+experiment=ladder"]
-    command += [f"scenario={','.join(cfg['rungs'])}", f"seed={seeds}", *overrides]
+    command += [f"scenario={','.join(cfg['rungs'])}", *seed_overrides(cfg, runs), *overrides]
     print("+", shlex.join(command[1:]), flush=True)
     return subprocess.run(command, check=False).returncode
 
@@ -149,9 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     command = shlex.join(["python", "-m", "uavvlc.ladder", *argv])
     try:
         cfg, overrides = parse(argv)
-        if not cfg["report"]:  # every rung composed and checked, its scan cached, before any training
-            for run in compose_runs(cfg["rungs"], overrides).values():
-                margin_scan(run, cfg["heuristic_margins"], Path(cfg["cache_dir"]))
+        runs = {} if cfg["report"] else compose_runs(cfg["rungs"], overrides)
+        for run in runs.values():  # every rung composed and checked, its scan cached, before any training
+            margin_scan(run, cfg["heuristic_margins"], Path(cfg["cache_dir"]))
     except ConfigError as err:
         raise SystemExit(str(err)) from None
     status = 0
@@ -161,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"report={folder}: no such ladder sweep folder")
     else:
         folder, overrides = sweep_dir(overrides)
-        status = launch(cfg, overrides)
+        status = launch(cfg, overrides, runs)
         if not folder.is_dir():
             raise SystemExit(f"the ladder's sweep wrote nothing into {folder} (exit status {status})")
     scans = job_scans(folder, cfg["heuristic_margins"], Path(cfg["cache_dir"]))

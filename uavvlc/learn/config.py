@@ -94,6 +94,9 @@ class TrainConfig:
     checkpoint_every_frames: int = 20
     device: str = "cpu"
     threads: int = 0  # torch threads; 0 leaves torch's default
+    # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
+    # batch and their networks stacked (uavvlc/learn/seed_batch.py); one run folder per seed
+    seeds: int = 1
 
 
 @dataclass
@@ -209,6 +212,7 @@ def validate_run(run: RunConfig) -> RunConfig:
         *_logger_rules(run.logger),
         *_control_rules(run.control),
         *_design_rules(run.design, run.control),
+        *_seeds_rules(run),
     )
     for key, ok, allowed in rules:
         if not ok and not any(p.startswith(f"{key}=") for p in problems):
@@ -219,6 +223,29 @@ def validate_run(run: RunConfig) -> RunConfig:
     if problems:
         raise ConfigError("invalid run config:\n  " + "\n  ".join(problems))
     return run
+
+
+def not_batched(run: RunConfig) -> list[str]:
+    """The settings of ``run`` that a batched run (``train.seeds > 1``) does not do (yet): with any
+    of them its seeds run one job each (the ladder and the experiments fall back to a seed list)."""
+    settings = ["design.demonstrations"] if run.design.demonstrations else []
+    return settings + ([f"logger.backend={run.logger.backend!r}"] if run.logger.backend != "csv" else [])
+
+
+def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
+    """``train.seeds``: how many, and what a batched run does not do (yet)."""
+    seeds = run.train.seeds
+    unbatched = not_batched(run)
+    return [
+        ("train.seeds", seeds >= 1, "an integer >= 1"),
+        (
+            "train.seeds",
+            run.seed + seeds <= MAX_SEED,
+            f"at most 2**63 - seed={run.seed} (the seeds are seed, seed + 1, ...)",
+        ),
+        ("train.seeds", seeds == 1 or not unbatched, f"1 with {', '.join(unbatched)} (not batched)"),
+        ("train.seeds", seeds == 1 or not run.resume, "1 with resume= (a batched run resumes seed by seed)"),
+    ]
 
 
 def _algo_rules(algo: AlgoConfig) -> list[tuple[str, bool, str]]:

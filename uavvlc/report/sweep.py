@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uavvlc.learn.seed_runs import batch_runs
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, typed
 from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
 from uavvlc.report.stats import Estimate, mean_ci
@@ -63,7 +64,7 @@ GENERIC = "generic"
 
 # override keys that do not make a variant: the replicate, the experiment itself, the budget
 # preset, Hydra's own settings (hydra.*, hydra/launcher=...), and settings without effect on results
-IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads")
+IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads", "train.seeds")
 
 
 IGNORED_PREFIXES = ("hydra", "budget.", "logger")
@@ -364,7 +365,11 @@ _JOB_MARKERS = {"summary.json", "metrics.csv", "config.yaml", "error.txt", ".hyd
 
 
 def find_job_folders(sweep: Path) -> list[Path]:
-    """Job folders under ``sweep`` (or ``sweep`` itself when it is one run's folder); empty ones too."""
+    """Job folders under ``sweep`` (or ``sweep`` itself when it is one run's folder); empty ones too.
+    A batched run's folder (``train.seeds``: ``batch.json``) stands for its seeds' run folders."""
+    batch = batch_runs(sweep)
+    if batch is not None:
+        return batch
     if any((sweep / m).exists() for m in ("summary.json", "metrics.csv", ".hydra")):
         return [sweep]
     jobs: list[Path] = []
@@ -374,7 +379,10 @@ def find_job_folders(sweep: Path) -> list[Path]:
             if not child.is_dir() or child.name.startswith("."):
                 continue
             names = {p.name for p in child.iterdir()}
-            if names & _JOB_MARKERS or not names:
+            batch = batch_runs(child)
+            if batch is not None:
+                jobs.extend(batch)
+            elif names & _JOB_MARKERS or not names:
                 jobs.append(child)
             elif depth < 3:
                 walk(child, depth + 1)
@@ -405,18 +413,30 @@ def read_plan(sweep: Path) -> SweepPlan | None:
         key, value = parse_override(text)
         dims[key] = expand_sweep_value(value)
     experiment = data.get("experiment") or (dims.get("experiment") or [None])[0]
-    seeds = None
-    if dims.get("seed"):
-        try:
-            seeds = [int(float(s)) for s in dims["seed"]]
-        except ValueError:
-            seeds = None
+    seeds = planned_seeds(dims, data)
     kept = {k: v for k, v in dims.items() if not _ignored(k)}
     variants = None
     if all(v is not None for v in kept.values()):
         names = sorted(kept)
         variants = [tuple(zip(names, combo, strict=True)) for combo in itertools.product(*(kept[n] for n in names))]
     return SweepPlan(str(experiment) if experiment else None, variants, seeds)
+
+
+def planned_seeds(dims: dict, data: dict) -> list[int] | None:
+    """The seeds a sweep meant to run: its ``seed`` values, each with its ``train.seeds`` batch
+    (``seed .. seed + N - 1``; the value swept or the config's), None when not expandable."""
+    if any(key in dims and dims[key] is None for key in ("seed", "train.seeds")):
+        return None  # swept by a value the report cannot expand
+    try:
+        firsts = [int(float(s)) for s in dims.get("seed") or [lookup(data, "seed") or 0]]
+        batches = dims.get("train.seeds") or [lookup(data, "train.seeds") or 1]
+        sizes = {int(float(n)) for n in batches}
+    except (TypeError, ValueError):
+        return None
+    if len(sizes) != 1 or (not dims.get("seed") and sizes == {1}):
+        return None
+    (size,) = sizes
+    return sorted({first + k for first in firsts for k in range(size)})
 
 
 @dataclass
