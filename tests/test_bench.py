@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_train import TINY
+from test_train import TINY
 from uavvlc.bench import env as bench_env
 from uavvlc.bench import seeds as bench_seeds
 from uavvlc.bench.__main__ import main, make_parser

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.test_train import compose_run, rows
+from test_train import compose_run, rows
 from uavvlc.train import train
 
 STORED = json.loads((Path(__file__).parent / "data" / "single_runs_d4f991a.json").read_text())

@@ -8,7 +8,7 @@ import torch
 import yaml
 from omegaconf import OmegaConf
 
-from tests.test_train import compose_run, rows
+from test_train import compose_run, rows
 from uavvlc.config import ConfigError
 from uavvlc.learn import checkpoint
 from uavvlc.report.sweep import read_sweep

@@ -9,7 +9,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from tests.helpers import transitions
+from helpers import transitions
 from uavvlc.env.streams import BlockGenerator
 from uavvlc.learn.config import control_split
 from uavvlc.learn.envs import make_env

@@ -4,7 +4,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.modules import AdditiveGaussianModule
 
-from tests.helpers import make_env
+from helpers import make_env
 from uavvlc.env import UavVlcEnv
 from uavvlc.env.streams import BlockGenerator
 from uavvlc.learn.exploration import SeedGaussianNoise
