@@ -39,3 +39,19 @@ def transitions(env: UavVlcEnv, steps: int, **rollout) -> TensorDict:
     the losses read (what the training collector's postproc writes)."""
     data = env.rollout(steps, break_when_any_done=False, **rollout)
     return AgentDone.from_env(env)(data).reshape(-1)
+
+
+def poison_critic_loss(monkeypatch, at_call: int = 6) -> None:
+    """Make the ``at_call``-th critic loss of ``MultiAgentDDPGLoss`` NaN (a diverging update)."""
+    from uavvlc.learn.loss import MultiAgentDDPGLoss
+
+    original, calls = MultiAgentDDPGLoss.critic_loss, {"n": 0}
+
+    def poisoned(self, batch):
+        out = original(self, batch)
+        calls["n"] += 1
+        if calls["n"] == at_call:
+            out["loss_local_critic"] = out["loss_local_critic"] * float("nan")
+        return out
+
+    monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)

@@ -22,7 +22,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from helpers import make_env, start_from
+from helpers import make_env, poison_critic_loss, start_from
 from uavvlc.config import ConfigError
 from uavvlc.learn import checkpoint
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals
@@ -495,19 +495,9 @@ def test_checkpoints_and_summaries_respect_the_umask(tmp_path, umask):
 
 
 def test_a_nan_ends_the_run_with_a_summary_naming_it(tmp_path, monkeypatch):
-    from uavvlc.learn.loss import MultiAgentDDPGLoss
     from uavvlc.report.sweep import load_job
 
-    original, calls = MultiAgentDDPGLoss.critic_loss, {"n": 0}
-
-    def poisoned(self, batch):
-        out = original(self, batch)
-        calls["n"] += 1
-        if calls["n"] == 6:
-            out["loss_local_critic"] = out["loss_local_critic"] * float("nan")
-        return out
-
-    monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)
+    poison_critic_loss(monkeypatch)
     message = run_cli("train", monkeypatch, *TINY, f"hydra.run.dir={tmp_path}")  # one line, exit status 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["error"] == message and "loss_local_critic is nan" in message and "\n" not in message

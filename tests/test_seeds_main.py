@@ -7,22 +7,11 @@ from pathlib import Path
 import pytest
 import torch
 
-from test_train import compose_run, rows
+from test_train import RESUMED_DESIGNS, compose_run, rows
 from uavvlc.train import train
 
 STORED = json.loads((Path(__file__).parent / "data" / "single_runs_d4f991a.json").read_text())
-CASES = {
-    "modified": ["algo=modified"],
-    "ddpg": ["algo=ddpg"],
-    "designs": [
-        "train.n_step=3",
-        "design.demonstrations=40",
-        "design.bc_weight=1.0",
-        "design.waypoint=users",
-        "design.relative_features=true",
-        "control.allocation=heuristic",
-    ],
-}
+CASES = {"modified": ["algo=modified"], "ddpg": ["algo=ddpg"], "designs": RESUMED_DESIGNS["designs"]}
 SAME_MACHINE = (torch.__version__, torch.backends.cpu.get_cpu_capability()) == (
     STORED["torch"],
     STORED["cpu_capability"],

@@ -7,6 +7,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 
+from helpers import poison_critic_loss
 from uavvlc.config import ConfigError
 from uavvlc.learn import checkpoint
 from uavvlc.train import CONF_DIR, train
@@ -166,19 +167,7 @@ def test_paper_preset_composes_to_spec_8():
 
 
 def test_nan_loss_stops_naming_it_with_last_good_checkpoint(tmp_path, monkeypatch):
-    from uavvlc.learn.loss import MultiAgentDDPGLoss
-
-    original = MultiAgentDDPGLoss.critic_loss
-    calls = {"n": 0}
-
-    def poisoned(self, batch):
-        out = original(self, batch)
-        calls["n"] += 1
-        if calls["n"] == 6:
-            out["loss_local_critic"] = out["loss_local_critic"] * float("nan")
-        return out
-
-    monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)
+    poison_critic_loss(monkeypatch)
     with pytest.raises(RuntimeError, match="loss_local_critic is nan"):
         train(compose_run(), tmp_path)
     saved = checkpoint.load(tmp_path / "checkpoints" / "last_good.pt")

@@ -21,7 +21,6 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.modules import AdditiveGaussianModule
 
 from uavvlc.learn import checkpoint, demonstrations
 from uavvlc.learn.config import RunConfig, control_split
@@ -29,9 +28,9 @@ from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.demonstrations import Demonstrator
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate
+from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
-from uavvlc.learn.models import ACTION
 from uavvlc.learn.nstep import NStepReturns
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
@@ -119,14 +118,7 @@ class Experiment:
         self.updater = Updater(self.loss, self.run.algo, self.run.train, self.demonstrations)
 
     def _setup_exploration(self) -> None:
-        hp = self.run.train
-        self.noise = AdditiveGaussianModule(
-            spec=self.env.full_action_spec_unbatched,
-            sigma_init=float(hp.exploration_sigma_init),
-            sigma_end=float(hp.exploration_sigma_end),
-            annealing_num_steps=self.anneal_frames,
-            action_key=ACTION,
-        )
+        self.noise = make_exploration(self.run.train, self.env.full_action_spec_unbatched, self.anneal_frames)
 
     def _setup_targets(self) -> None:
         """n-step windows of what is stored (train.n_step > 1); the metrics stay the steps'."""

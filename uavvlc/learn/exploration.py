@@ -15,6 +15,8 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import AdditiveGaussianModule
 
 from uavvlc.env.streams import BlockGenerator
+from uavvlc.learn.config import TrainConfig
+from uavvlc.learn.models import ACTION
 
 
 class SeedGaussianNoise(AdditiveGaussianModule):
@@ -34,3 +36,19 @@ class SeedGaussianNoise(AdditiveGaussianModule):
         mean, std = self.mean.expand(action.shape), self.std.expand(action.shape)
         noisy = action + self.generator.normal(mean, std) * self.sigma
         return tensordict.set(self.action_key, self.spec[self.action_key].project(noisy))
+
+
+def make_exploration(
+    hp: TrainConfig, spec, anneal_frames: int, generator: BlockGenerator | None = None
+) -> AdditiveGaussianModule:
+    """The run's Gaussian exploration (``train.exploration_sigma_*``, annealed over ``anneal_frames``):
+    TorchRL's ``AdditiveGaussianModule`` for one seed, :class:`SeedGaussianNoise` on ``generator``'s
+    streams for a batched run."""
+    args = dict(
+        spec=spec,
+        sigma_init=float(hp.exploration_sigma_init),
+        sigma_end=float(hp.exploration_sigma_end),
+        annealing_num_steps=anneal_frames,
+        action_key=ACTION,
+    )
+    return AdditiveGaussianModule(**args) if generator is None else SeedGaussianNoise(**args, generator=generator)

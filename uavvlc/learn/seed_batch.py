@@ -29,9 +29,8 @@ from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate_seeds
 from uavvlc.learn.experiment import Experiment
-from uavvlc.learn.exploration import SeedGaussianNoise
+from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.metrics import CsvTable
-from uavvlc.learn.models import ACTION
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
@@ -113,15 +112,8 @@ class SeedBatch(Experiment):
         getattr(self.env, "base_env", self.env).action_generator = self.device_streams  # the random first actions
 
     def _setup_exploration(self) -> None:
-        hp = self.run.train
-        self.noise = SeedGaussianNoise(
-            spec=self.env.full_action_spec_unbatched,
-            sigma_init=float(hp.exploration_sigma_init),
-            sigma_end=float(hp.exploration_sigma_end),
-            annealing_num_steps=self.anneal_frames,
-            action_key=ACTION,
-            generator=self.device_streams,
-        )
+        spec = self.env.full_action_spec_unbatched
+        self.noise = make_exploration(self.run.train, spec, self.anneal_frames, generator=self.device_streams)
 
     def _setup_buffer(self) -> None:
         size, device = self.run.train.buffer_size, self.env.device
