@@ -48,6 +48,8 @@ RUNS = {
         "--batched-threads",
         "1",
         *(item for override in TINY for item in ("--override", override) if "progress" not in override),
+        "--separate-override",
+        "train.reference_worker=false",
         "--out",
         tempfile.mkdtemp(prefix="uavvlc-test-bench-seeds-"),
     ],

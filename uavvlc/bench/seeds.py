@@ -5,8 +5,11 @@ For each N of ``--seeds``, in one sitting: the wall time of one ``python -m uavv
 seeds, ``--parallel`` at a time on one thread each (two on a 2-core machine: its best for separate
 runs). Every run is its own process, started as a user starts it, so the times include start-up,
 the periodic and final evaluations and the references (a batched run evaluates the references
-once). ``--override`` adds training overrides to both (e.g. a shorter ``train.total_decisions``
-with the same per-frame work). The table is Markdown; the run folders go under ``--out``.
+once; every run, batched or not, computes them in its worker process beside training unless
+``train.reference_worker=false``). ``--override`` adds training overrides to both (e.g. a shorter
+``train.total_decisions`` with the same per-frame work), ``--separate-override`` to the separate
+runs only (e.g. ``train.reference_worker=false``: separate runs two at a time then leave the
+references to their own core). The table is Markdown; the run folders go under ``--out``.
 """
 
 from __future__ import annotations
@@ -45,16 +48,19 @@ def wall_time(commands: list[list[str]], parallel: int) -> float:
 def bench_seeds(args: argparse.Namespace) -> None:
     out = Path(args.out or tempfile.mkdtemp(prefix="uavvlc-bench-seeds-"))
     base = [f"train={args.train}", f"seed={args.seed}", *args.override]
-    print(f"train={args.train} {' '.join(args.override)}; separate runs {args.parallel} at a time on 1 thread each;")
+    separate_overrides = [*args.override, *args.separate_override]
+    own = f" ({' '.join(args.separate_override)})" if args.separate_override else ""
+    print(f"train={args.train} {' '.join(args.override)}; separate runs{own} {args.parallel} at a time, 1 thread each;")
     print(f"the batched run on {args.batched_threads or 'torch default'} threads; run folders under {out}\n")
     print("| seeds N | one process, train.seeds=N (s) | N separate runs (s) | speed-up | s per seed, batched |")
     print("|---|---|---|---|---|")
     for n in args.seeds:
         batched_dir = out / f"batched_{n}"
         batched = wall_time([run_command([*base, f"train.seeds={n}"], batched_dir, args.batched_threads)], 1)
+        folders = [out / f"separate_{n}" / f"seed{k}" for k in range(n)]
         singles = [
-            run_command([*base[:1], f"seed={args.seed + k}", *args.override], out / f"separate_{n}" / f"seed{k}", 1)
-            for k in range(n)
+            run_command([*base[:1], f"seed={args.seed + k}", *separate_overrides], folder, 1)
+            for k, folder in enumerate(folders)
         ]
         separate = wall_time(singles, args.parallel)
         print(f"| {n} | {batched:.1f} | {separate:.1f} | {ratio(separate / batched)} | {batched / n:.1f} |", flush=True)
@@ -67,4 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parallel", type=int, default=2, help="separate runs at a time")
     parser.add_argument("--batched-threads", type=int, default=0, help="the batched run's torch threads (0: default)")
     parser.add_argument("--override", action="append", default=[], help="a training override for every run")
+    parser.add_argument(
+        "--separate-override", action="append", default=[], help="a training override for the separate runs only"
+    )
     parser.add_argument("--out", default=None, help="where the run folders go (default: a temporary folder)")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.nstep import NStepReturns
+from uavvlc.learn.reference_worker import ReferenceWorker
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.summary import run_summary
@@ -98,6 +100,7 @@ class Experiment:
         self.start: float | None = None  # when the training loop started (perf_counter)
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
         self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
+        self.reference_worker: ReferenceWorker | None = None  # while fit() runs, with train.reference_worker
 
     def _setup_task(self) -> None:
         run, hp = self.run, self.run.train
@@ -106,6 +109,7 @@ class Experiment:
         self.env = make_env(run, hp.num_envs, seed=run.seed)
         self.eval_env = make_env(run, hp.eval_envs, seed=hp.eval_seed)
         self.final_env = make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
+        self.reference_env = self.final_env  # the references' scenarios: the final evaluation's
 
     def _setup_algorithm(self) -> None:
         design = self.run.design
@@ -227,8 +231,9 @@ class Experiment:
         whole and ``final_eval`` null; a second signal exits at once with the last checkpoint
         written); non-finite numbers (``error``, then re-raised).
         """
-        # the handlers stay through the final evaluation: SLURM's warning can land there too
-        with self.signals:
+        # the handlers stay through the final evaluation: SLURM's warning can land there too;
+        # the references are computed beside training from the start (train.reference_worker)
+        with self.signals, self._references_beside_training():
             try:
                 final = self._train()
                 evaluations = self._final_evaluations(final)
@@ -244,6 +249,26 @@ class Experiment:
                 self._write_summary({}, self.last_verified)
                 raise
         return self._write_summary(evaluations, final)
+
+    @contextmanager
+    def _references_beside_training(self):
+        """The worker computing the references while the run trains (without it: computed at the end)."""
+        if not self.run.train.reference_worker:
+            yield
+            return
+        try:
+            with ReferenceWorker(self.run) as self.reference_worker:
+                yield
+        finally:
+            self.reference_worker = None
+
+    def _reference_evaluations(self, should_stop) -> dict:
+        """The references (heuristic, ceiling, random): the worker's, else computed here."""
+        worker = self.reference_worker
+        found = None if worker is None else worker.result(should_stop)
+        if found is not None:
+            return found
+        return reference_evaluations(self.reference_env, self.split, self.run.train.eval_seed, should_stop)
 
     def _train(self) -> Path:
         """The loop, to the end or a stop; returns the checkpoint it leaves (final.pt or last.pt)."""
@@ -426,7 +451,7 @@ class Experiment:
 
         try:
             learned = evaluate(self.loss.actor_network, env, seed, should_stop)
-            return {"final": learned} | reference_evaluations(env, self.split, seed, should_stop)
+            return {"final": learned} | self._reference_evaluations(should_stop)
         except EvaluationStopped:
             self.stopped_by = self.signals.received
         print(

@@ -31,7 +31,6 @@ from uavvlc.learn.evaluation import EvaluationStopped, evaluate_seeds
 from uavvlc.learn.experiment import Experiment
 from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.metrics import CsvTable
-from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
 from uavvlc.learn.summary import run_summary
@@ -220,7 +219,7 @@ class SeedBatch(Experiment):
         seed = self.run.train.eval_seed
         try:
             learned = evaluate_seeds(self.loss.actor_network, self.final_env, seed, self.seeds, should_stop)
-            references = reference_evaluations(self.reference_env, self.split, seed, should_stop)
+            references = self._reference_evaluations(should_stop)
             return [{"final": result} | references for result in learned]
         except EvaluationStopped:
             self.stopped_by = self.signals.received
