@@ -49,7 +49,7 @@ RUNS = {
         "1",
         *(item for override in TINY for item in ("--override", override) if "progress" not in override),
         "--separate-override",
-        "train.reference_worker=false",
+        "train.evaluation_worker=false",
         "--out",
         tempfile.mkdtemp(prefix="uavvlc-test-bench-seeds-"),
     ],

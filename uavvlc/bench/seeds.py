@@ -5,11 +5,12 @@ For each N of ``--seeds``, in one sitting: the wall time of one ``python -m uavv
 seeds, ``--parallel`` at a time on one thread each (two on a 2-core machine: its best for separate
 runs). Every run is its own process, started as a user starts it, so the times include start-up,
 the periodic and final evaluations and the references (a batched run evaluates the references
-once; every run, batched or not, computes them in its worker process beside training unless
-``train.reference_worker=false``). ``--override`` adds training overrides to both (e.g. a shorter
-``train.total_decisions`` with the same per-frame work), ``--separate-override`` to the separate
-runs only (e.g. ``train.reference_worker=false``: separate runs two at a time then leave the
-references to their own core). The table is Markdown; the run folders go under ``--out``.
+once; every run, batched or not, computes its periodic evaluations and references in its worker
+process beside training unless ``train.evaluation_worker=false``). ``--override`` adds training
+overrides to both (e.g. a shorter ``train.total_decisions`` with the same per-frame work),
+``--separate-override`` to the separate runs only (e.g. ``train.evaluation_worker=false``: separate
+runs two at a time already fill both cores, so a worker beside each only shares them). The table
+is Markdown; the run folders go under ``--out``.
 """
 
 from __future__ import annotations

@@ -94,9 +94,10 @@ class TrainConfig:
     checkpoint_every_frames: int = 20
     device: str = "cpu"
     threads: int = 0  # torch threads; 0 leaves torch's default
-    # the references of the final evaluation (heuristic, ceiling, random) computed in a worker
-    # process beside training, on another core (uavvlc/learn/reference_worker.py); the same numbers
-    reference_worker: bool = True
+    # the periodic evaluations and the final evaluation's references (heuristic, ceiling, random)
+    # computed in a worker process beside training, on another core (uavvlc/learn/evaluation_worker.py);
+    # the same numbers
+    evaluation_worker: bool = True
     # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
     # batch and their networks stacked (uavvlc/learn/seed_batch.py); one run folder per seed
     seeds: int = 1

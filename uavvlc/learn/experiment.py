@@ -9,6 +9,7 @@ signal; at the end, the whole-episode evaluation of the learned policy and of th
 
 from __future__ import annotations
 
+import copy
 import json
 import shutil
 import time
@@ -29,11 +30,11 @@ from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.demonstrations import Demonstrator
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate
+from uavvlc.learn.evaluation_worker import EvaluationWorker, Unfinished, periodic_evaluation
 from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
 from uavvlc.learn.nstep import NStepReturns
-from uavvlc.learn.reference_worker import ReferenceWorker
 from uavvlc.learn.references import reference_evaluations
 from uavvlc.learn.run_folder import write_text_atomic
 from uavvlc.learn.summary import run_summary
@@ -50,6 +51,15 @@ class Progress:
     decisions: int = 0
     updates: int = 0
     owed_updates: float = 0.0  # fractional updates carried to the next frame
+
+
+@dataclass
+class HeldRows:
+    """A frame's metrics rows (one per seed) held back until its periodic evaluation is in."""
+
+    frame: int
+    rows: list[dict]
+    actor_state: dict | None = None  # the actor's weights at the frame: its evaluation is pending
 
 
 # what a checkpoint must hold for a resume (load_state_dict)
@@ -100,7 +110,10 @@ class Experiment:
         self.start: float | None = None  # when the training loop started (perf_counter)
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
         self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
-        self.reference_worker: ReferenceWorker | None = None  # while fit() runs, with train.reference_worker
+        self.evaluation_worker: EvaluationWorker | None = None  # while fit() runs, with train.evaluation_worker
+        self.held: list[HeldRows] = []  # rows not yet written, their evaluations in the worker
+        self.dashboard = self.bar = None  # while the loop runs
+        self.snapshot_actor = None  # a copy of the actor, for a held evaluation computed here
 
     def _setup_task(self) -> None:
         run, hp = self.run, self.run.train
@@ -199,7 +212,9 @@ class Experiment:
         self.resume_state = state
 
     def save(self, name: str) -> Path:
-        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written)."""
+        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written);
+        every row up to this frame is written first (a checkpoint holds them all)."""
+        self._write_held_rows(wait=True)
         self._check_weights("before writing a checkpoint")
         path = checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
         self.last_verified = path
@@ -232,8 +247,8 @@ class Experiment:
         written); non-finite numbers (``error``, then re-raised).
         """
         # the handlers stay through the final evaluation: SLURM's warning can land there too;
-        # the references are computed beside training from the start (train.reference_worker)
-        with self.signals, self._references_beside_training():
+        # the evaluations are computed beside training from the start (train.evaluation_worker)
+        with self.signals, self._evaluations_beside_training():
             try:
                 final = self._train()
                 evaluations = self._final_evaluations(final)
@@ -251,23 +266,24 @@ class Experiment:
         return self._write_summary(evaluations, final)
 
     @contextmanager
-    def _references_beside_training(self):
-        """The worker computing the references while the run trains (without it: computed at the end)."""
-        if not self.run.train.reference_worker:
+    def _evaluations_beside_training(self):
+        """The worker computing the evaluations while the run trains (without it: computed here)."""
+        if not self.run.train.evaluation_worker:
             yield
             return
         try:
-            with ReferenceWorker(self.run) as self.reference_worker:
+            with EvaluationWorker(self.run, self.seeds) as self.evaluation_worker:
                 yield
         finally:
-            self.reference_worker = None
+            self.evaluation_worker = None
 
     def _reference_evaluations(self, should_stop) -> dict:
         """The references (heuristic, ceiling, random): the worker's, else computed here."""
-        worker = self.reference_worker
-        found = None if worker is None else worker.result(should_stop)
-        if found is not None:
-            return found
+        if self.evaluation_worker is not None:
+            try:
+                return self.evaluation_worker.reference_results(should_stop)
+            except Unfinished:
+                pass
         return reference_evaluations(self.reference_env, self.split, self.run.train.eval_seed, should_stop)
 
     def _train(self) -> Path:
@@ -277,22 +293,23 @@ class Experiment:
         self._setup_collector()
         self._resume_streams()
         remaining = self.total_frames - self.progress.frame
-        dashboard = make_dashboard(self.run, self.out)
-        bar = ProgressBar(self.run.progress, remaining)
+        self.dashboard = make_dashboard(self.run, self.out)
+        self.bar = ProgressBar(self.run.progress, remaining)
         self.start = start = time.perf_counter()
         try:
             for data in self.collector if remaining > 0 else []:
-                row = self._train_on(data, start)
-                self._log(row, dashboard, bar)
+                self._log(self._train_on(data, start))
                 if self._checkpoint_or_stop():
                     return self.out / "checkpoints" / "last.pt"
             return self.save("final.pt")
         finally:
             self.collector.shutdown()
-            close_dashboard(dashboard, self.run.logger.backend)
-            bar.close()
+            close_dashboard(self.dashboard, self.run.logger.backend)
+            self.bar.close()
+            self.dashboard = self.bar = None
 
     def _write_summary(self, evaluations: dict, final: Path | None, error: str | None = None) -> dict:
+        self._write_held_rows(wait=True)  # rows still held (an error between checkpoints)
         elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
         timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
         summary = run_summary(self.table.rows, evaluations, final, timing, self.stopped_by, error)
@@ -386,18 +403,65 @@ class Experiment:
             return f"last good state in {self.save('last_good.pt')}"
         return self._keep_last_good()
 
-    def _log(self, row: dict, dashboard, bar: ProgressBar) -> None:
-        self._episode_means(self.table.rows, row)
-        frame = self.progress.frame
-        if self._evaluates(frame):
-            row |= {
-                f"eval/{k}": v
-                for k, v in evaluate(self.loss.actor_network, self.eval_env, self.run.train.eval_seed).items()
-            }
-        self.table.append(row)
-        if dashboard is not None:
-            dashboard.log_metrics({k: v for k, v in row.items() if k != "frame"}, step=frame)
-        bar.update(row)
+    # -- rows and periodic evaluations ------------------------------------------------------------
+    def _tables(self) -> list[CsvTable]:
+        """The metric tables, one per seed."""
+        return [self.table]
+
+    def _log(self, rows: list[dict] | dict) -> None:
+        """A frame's rows (one per seed): their episode means, their periodic evaluation (here, or
+        sent to the worker: the rows are then held until it is in), written in frame order."""
+        rows = rows if isinstance(rows, list) else [rows]
+        for k, (table, row) in enumerate(zip(self._tables(), rows, strict=True)):
+            self._episode_means(table.rows + [held.rows[k] for held in self.held], row)
+        held = HeldRows(self.progress.frame, rows)
+        if self._evaluates(held.frame):
+            if self.evaluation_worker is None:
+                self._fill_evaluation(
+                    held, periodic_evaluation(self.loss.actor_network, self.eval_env, self.run, self.seeds)
+                )
+            else:
+                held.actor_state = {k: v.detach().clone() for k, v in self.loss.actor_network.state_dict().items()}
+                self.evaluation_worker.submit(held.frame, held.actor_state)
+        self.held.append(held)
+        self._write_held_rows(wait=False)
+
+    @staticmethod
+    def _fill_evaluation(held: HeldRows, results: list[dict]) -> None:
+        for row, result in zip(held.rows, results, strict=True):
+            row |= {f"eval/{k}": v for k, v in result.items()}
+        held.actor_state = None
+
+    def _write_held_rows(self, wait: bool) -> None:
+        """Write the held rows whose evaluations are in, in order; ``wait``: all of them (a
+        checkpoint, a stop, the end), waiting for the worker or computing them here."""
+        while self.held:
+            held = self.held[0]
+            if held.actor_state is not None:
+                results = self._held_evaluation(held, wait)
+                if results is None:
+                    return
+                self._fill_evaluation(held, results)
+            self.held.pop(0)
+            for table, row in zip(self._tables(), held.rows, strict=True):
+                table.append(row)
+            if self.dashboard is not None:
+                self.dashboard.log_metrics({k: v for k, v in held.rows[0].items() if k != "frame"}, step=held.frame)
+            if self.bar is not None:
+                self.bar.update(held.rows[0])
+
+    def _held_evaluation(self, held: HeldRows, wait: bool) -> list[dict] | None:
+        """The periodic evaluation of ``held``: the worker's (None: not yet, and not ``wait``), or,
+        when the worker cannot deliver, computed here from the actor's weights at that frame."""
+        if self.evaluation_worker is not None:
+            try:
+                return self.evaluation_worker.policy(held.frame, wait)
+            except Unfinished:
+                pass
+        if self.snapshot_actor is None:
+            self.snapshot_actor = copy.deepcopy(self.loss.actor_network)
+        self.snapshot_actor.load_state_dict(held.actor_state)
+        return periodic_evaluation(self.snapshot_actor, self.eval_env, self.run, self.seeds)
 
     def _episode_means(self, rows: list[dict], row: dict) -> None:
         """At an episode's last frame, ``row`` gains the episode's means (``rows``: the frames before)."""

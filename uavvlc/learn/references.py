@@ -28,15 +28,19 @@ def reference_evaluations(
     ``split`` [D15] (raw commands, whatever design the agents' action has). ``should_stop``: as
     :func:`uavvlc.learn.evaluation.evaluate`'s.
     """
+    return {name: reference_evaluation(name, env, split, seed, should_stop) for name in REFERENCE_POLICIES}
+
+
+def reference_evaluation(
+    name: str, env, split, seed: int, should_stop: Callable[[], bool] | None = None
+) -> dict[str, float]:
+    """The evaluation of the reference ``name`` (of ``REFERENCE_POLICIES``), as :func:`reference_evaluations`'s."""
     plain = getattr(env, "base_env", env)
-    out = {}
-    for name, policy_class in REFERENCE_POLICIES.items():
-        if policy_class is RandomPolicy:
-            random_env = with_control(plain, split)
-            out[name] = evaluate(RandomPolicy(random_env, seed=seed), random_env, seed, should_stop)
-        else:
-            out[name] = evaluate(policy_class(plain), plain, seed, should_stop)
-    return out
+    policy_class = REFERENCE_POLICIES[name]
+    if policy_class is RandomPolicy:
+        random_env = with_control(plain, split)
+        return evaluate(RandomPolicy(random_env, seed=seed), random_env, seed, should_stop)
+    return evaluate(policy_class(plain), plain, seed, should_stop)
 
 
 def heuristic_margin_scan(

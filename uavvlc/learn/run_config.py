@@ -45,7 +45,7 @@ def unknown_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> list
 
 
 # what a resume may change on the command line: how the run is shown and run, never its numbers
-RESUME_ALLOWED = ("resume", "progress", "train.threads", "train.reference_worker", "logger.")
+RESUME_ALLOWED = ("resume", "progress", "train.threads", "train.evaluation_worker", "logger.")
 
 
 def resume_config(saved_config: dict | RunConfig, run: RunConfig, overrides: list[str] | None) -> RunConfig:
@@ -72,7 +72,7 @@ def resume_config(saved_config: dict | RunConfig, run: RunConfig, overrides: lis
     for key in ("progress", "resume"):
         setattr(checkpoint_run, key, getattr(run, key))
     checkpoint_run.train.threads, checkpoint_run.logger = run.train.threads, run.logger
-    checkpoint_run.train.reference_worker = run.train.reference_worker
+    checkpoint_run.train.evaluation_worker = run.train.evaluation_worker
     return checkpoint_run
 
 

@@ -152,6 +152,7 @@ class SeedBatch(Experiment):
     def save(self, name: str) -> Path:
         """Every seed's checkpoint ``name`` in its run folder (after checking the weights are finite);
         returns where a single run would have it in the batch's folder (its name: each seed's)."""
+        self._write_held_rows(wait=True)
         self._check_weights("before writing a checkpoint")
         for k, member in enumerate(self.members):
             member.last_verified = checkpoint.save_atomic(self.seed_state_dict(k), member.out / "checkpoints" / name)
@@ -185,16 +186,8 @@ class SeedBatch(Experiment):
         elapsed = time.perf_counter() - start
         return [self._row(part, own, elapsed) for part, own in zip(data.chunk(self.seeds), losses, strict=True)]
 
-    def _log(self, rows: list[dict], dashboard, bar) -> None:
-        for member, row in zip(self.members, rows, strict=True):
-            self._episode_means(member.table.rows, row)
-        if self._evaluates(self.progress.frame):
-            results = evaluate_seeds(self.loss.actor_network, self.eval_env, self.run.train.eval_seed, self.seeds)
-            for row, result in zip(rows, results, strict=True):
-                row |= {f"eval/{k}": v for k, v in result.items()}
-        for member, row in zip(self.members, rows, strict=True):
-            member.table.append(row)
-        bar.update(rows[0])
+    def _tables(self) -> list[CsvTable]:
+        return [member.table for member in self.members]
 
     def _checkpoint_or_stop(self) -> bool:
         if not self._stops():
@@ -228,6 +221,7 @@ class SeedBatch(Experiment):
 
     def _write_summary(self, evaluations, final: Path | None, error: str | None = None) -> dict:
         """Every seed's ``summary.json``; returns the batch's: each seed's, and their mean final evaluation."""
+        self._write_held_rows(wait=True)  # rows still held (an error between checkpoints)
         elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
         timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
         summaries = []
