@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from test_train import compose_run, rows
-from uavvlc.learn import evaluation_worker, experiment
+from uavvlc.learn import checkpoint, evaluation_worker, experiment
 from uavvlc.learn.config import control_split
 from uavvlc.learn.evaluation import EvaluationStopped
 from uavvlc.learn.evaluation_worker import EvaluationWorker, periodic_env, periodic_evaluation, reference_env
@@ -122,6 +122,36 @@ def test_a_worker_that_cannot_deliver_leaves_the_run_to_compute_them(tmp_path, m
     assert rows(tmp_path / "beside") == rows(tmp_path / "inline")
     for name in REFERENCES:
         assert summary[f"{name}_policy_eval"] == inline[f"{name}_policy_eval"]
+
+
+@pytest.mark.parametrize("batch", [[], ["train.seeds=2"]], ids=["single", "batched"])
+def test_a_checkpoint_holds_the_pending_rows_and_a_resume_finishes_them(tmp_path, monkeypatch, batch):
+    """A checkpoint written while its frame's evaluation is in the worker holds that frame's row
+    and the actor's weights, and does not wait: a resume (here without a worker) evaluates them and
+    ends with the uninterrupted run's rows."""
+    full = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "full")
+    # begins, takes the first request, answers nothing for 3 s, exits: the run computes it itself
+    take_request = "import struct, time; sys.stdin.buffer.read(struct.unpack('>Q', sys.stdin.buffer.read(8))[0]); "
+    fake_worker(monkeypatch, BEGUN + take_request + "time.sleep(3)")
+    train(compose_run(*batch), tmp_path / "part", stop_after_frames=4)
+    folder = "." if not batch else "seed1"
+    last = tmp_path / "part" / folder / "checkpoints" / "last.pt"
+    state = checkpoint.load(last)
+    assert [row["frame"] for row in state["rows"]] == [1, 2, 3]
+    (held,) = state["held_rows"]
+    assert held["frame"] == 4 and "eval/reward" not in held["rows"][0] and held["actor_state"]
+    if not batch:
+        resumed = train(compose_run(f"resume={last}", "train.evaluation_worker=false"), tmp_path / "resumed")
+        assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
+        assert resumed["final_eval"] == full["final_eval"]
+        return
+    # seed 1's part, as a single run holds it: it resumes as one (a single run's last bits differ
+    # from a batched one's, so here its rows are checked for their evaluations, not against the batch)
+    train(compose_run(f"resume={last}", "seed=1", "train.evaluation_worker=false"), tmp_path / "resumed")
+    lines = (tmp_path / "resumed" / "metrics.csv").read_text().splitlines()
+    header, values = lines[0].split(","), [line.split(",") for line in lines[1:]]
+    evaluated = [row[header.index("frame")] for row in values if row[header.index("eval/reward")]]
+    assert evaluated == ["4", "8"]
 
 
 def test_a_stop_while_waiting_stops_and_close_kills_the_worker(monkeypatch):

@@ -97,17 +97,17 @@ class EvaluationWorker:
         self.begun = False
         self.references: dict | None = None
         self.policies: dict = {}  # key -> results, as they arrive
+        self.unsent: list = []  # requests made before it began (it reads its stdin only then)
         self.failure: str | None = None  # why it cannot deliver, once it cannot
 
     # -- what the run calls ----------------------------------------------------------------------
     def submit(self, key, actor_state: dict) -> None:
-        """A periodic evaluation of the actor with ``actor_state``, its results filed under ``key``."""
-        if self.failure is None:
-            try:
-                send(self.process.stdin, ("policy", key, actor_state))
-            except OSError:  # its stdin closed: it has exited; what it said last names why
-                while self.failure is None:
-                    self._pump(1.0)
+        """A periodic evaluation of the actor with ``actor_state``, its results filed under ``key``
+        (sent once the worker has begun: a full pipe to a worker still importing would block the run)."""
+        self._pump(0.0)
+        self.unsent.append(("policy", key, actor_state))
+        if self.begun:
+            self._send_unsent()
 
     def wait_until_begun(self, timeout: float) -> bool:
         """Whether the worker has begun within ``timeout`` seconds (its start-up done)."""
@@ -140,6 +140,14 @@ class EvaluationWorker:
         self.close()
 
     # -- the pipe ------------------------------------------------------------------------------
+    def _send_unsent(self) -> None:
+        while self.unsent and self.failure is None:
+            try:
+                send(self.process.stdin, self.unsent.pop(0))
+            except OSError:  # its stdin closed: it has exited; what it said last names why
+                while self.failure is None:
+                    self._pump(1.0)
+
     def _collect(self, found, wait: bool, should_stop):
         self._pump(0.0)
         while (result := found()) is None:
@@ -171,13 +179,15 @@ class EvaluationWorker:
             (size,) = HEADER.unpack_from(self.received)
             if len(self.received) < HEADER.size + size:
                 break
-            self._file(pickle.loads(self.received[HEADER.size : HEADER.size + size]))
-            del self.received[: HEADER.size + size]
+            message = pickle.loads(self.received[HEADER.size : HEADER.size + size])
+            del self.received[: HEADER.size + size]  # before filing it: filing may read on (a send that fails)
+            self._file(message)
 
     def _file(self, message: tuple) -> None:
         kind, *body = message
         if kind == "begun":
             self.begun = True
+            self._send_unsent()
         elif kind == "references":
             self.references = body[0]
         elif kind == "policy":

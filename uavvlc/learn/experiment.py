@@ -55,11 +55,15 @@ class Progress:
 
 @dataclass
 class HeldRows:
-    """A frame's metrics rows (one per seed) held back until its periodic evaluation is in."""
+    """A frame's metrics rows (one per seed) held back until its periodic evaluation is in (and
+    every earlier frame's): a checkpoint holds them as they are, to be finished on resume."""
 
     frame: int
     rows: list[dict]
     actor_state: dict | None = None  # the actor's weights at the frame: its evaluation is pending
+
+    def state_dict(self) -> dict:
+        return asdict(self)
 
 
 # what a checkpoint must hold for a resume (load_state_dict)
@@ -172,6 +176,7 @@ class Experiment:
             "noise": self.noise.state_dict(),
             "progress": asdict(self.progress),
             "rows": self.table.rows,
+            "held_rows": [held.state_dict() for held in self.held],
             "carrier": collector_carrier(self.collector).to_dict(),
             "env_rng": self.env.rng.get_state(),
             "torch_rng": torch.get_rng_state(),
@@ -201,6 +206,7 @@ class Experiment:
             self.noise.load_state_dict(state["noise"])
             self.progress = Progress(**state["progress"])
             self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
+            self.held = [HeldRows(**held) for held in state.get("held_rows", [])]  # finished in fit
             TensorDict(state["carrier"], batch_size=self.env.batch_size)  # read by fit: checked now
         except (RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError) as err:
             raise checkpoint.CheckpointError(
@@ -212,9 +218,7 @@ class Experiment:
         self.resume_state = state
 
     def save(self, name: str) -> Path:
-        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written);
-        every row up to this frame is written first (a checkpoint holds them all)."""
-        self._write_held_rows(wait=True)
+        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written)."""
         self._check_weights("before writing a checkpoint")
         path = checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
         self.last_verified = path
@@ -273,6 +277,9 @@ class Experiment:
             return
         try:
             with EvaluationWorker(self.run, self.seeds) as self.evaluation_worker:
+                for held in self.held:  # a resumed checkpoint's pending evaluations
+                    if held.actor_state is not None:
+                        self.evaluation_worker.submit(held.frame, held.actor_state)
                 yield
         finally:
             self.evaluation_worker = None
@@ -424,6 +431,8 @@ class Experiment:
                 held.actor_state = {k: v.detach().clone() for k, v in self.loss.actor_network.state_dict().items()}
                 self.evaluation_worker.submit(held.frame, held.actor_state)
         self.held.append(held)
+        if self.bar is not None:
+            self.bar.update(rows[0])  # the frame is done: the bar moves now, the rows follow
         self._write_held_rows(wait=False)
 
     @staticmethod
@@ -433,8 +442,8 @@ class Experiment:
         held.actor_state = None
 
     def _write_held_rows(self, wait: bool) -> None:
-        """Write the held rows whose evaluations are in, in order; ``wait``: all of them (a
-        checkpoint, a stop, the end), waiting for the worker or computing them here."""
+        """Write the held rows whose evaluations are in, in order; ``wait``: all of them (the run's
+        end, done or stopped), waiting for the worker or computing them here."""
         while self.held:
             held = self.held[0]
             if held.actor_state is not None:
@@ -447,8 +456,6 @@ class Experiment:
                 table.append(row)
             if self.dashboard is not None:
                 self.dashboard.log_metrics({k: v for k, v in held.rows[0].items() if k != "frame"}, step=held.frame)
-            if self.bar is not None:
-                self.bar.update(held.rows[0])
 
     def _held_evaluation(self, held: HeldRows, wait: bool) -> list[dict] | None:
         """The periodic evaluation of ``held``: the worker's (None: not yet, and not ``wait``), or,

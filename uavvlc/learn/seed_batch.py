@@ -28,7 +28,7 @@ from uavvlc.learn import checkpoint
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate_seeds
-from uavvlc.learn.experiment import Experiment
+from uavvlc.learn.experiment import Experiment, HeldRows
 from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.metrics import CsvTable
 from uavvlc.learn.run_folder import write_text_atomic
@@ -102,6 +102,7 @@ class SeedBatch(Experiment):
         on_cpu = torch.device(self.env.device).type == "cpu"
         self.device_streams = self.streams if on_cpu else BlockGenerator.seeded(self.seed_values, self.env.device)
         self.template = singles[0].state_dict()  # the format of a seed's loss state
+        self.actor_template = singles[0].actor_network.state_dict()  # and of its actor's
         self.loss = build_loss(
             self.env, run.algo, run.train, self.split, seeds=self.seeds, noise_generator=self.device_streams
         )
@@ -142,6 +143,7 @@ class SeedBatch(Experiment):
             "noise": self.noise.state_dict(),
             "progress": asdict(self.progress),
             "rows": member.table.rows,
+            "held_rows": [self._seed_held_rows(held, k) for held in self.held],
             "carrier": collector_carrier(self.collector)[k * size : (k + 1) * size].to_dict(),
             "env_rng": self.env.rng.generators[k].get_state(),
             "torch_rng": self.streams.generators[k].get_state(),
@@ -149,10 +151,15 @@ class SeedBatch(Experiment):
             "run_files": member.run_files,
         }
 
+    def _seed_held_rows(self, held: HeldRows, k: int) -> dict:
+        """Seed k's part of ``held``, as a single run holds it (its row, its actor's weights)."""
+        state = held.actor_state
+        own = None if state is None else seed_loss_state(state, self.actor_template, self.seeds, k)
+        return HeldRows(held.frame, [held.rows[k]], own).state_dict()
+
     def save(self, name: str) -> Path:
         """Every seed's checkpoint ``name`` in its run folder (after checking the weights are finite);
         returns where a single run would have it in the batch's folder (its name: each seed's)."""
-        self._write_held_rows(wait=True)
         self._check_weights("before writing a checkpoint")
         for k, member in enumerate(self.members):
             member.last_verified = checkpoint.save_atomic(self.seed_state_dict(k), member.out / "checkpoints" / name)
