@@ -5,7 +5,6 @@
 train:
   seeds: 3  # seeds 0 .. 2 of every variant in one job (train.seeds: one process)
   total_decisions: 8000
-  threads: 1
   eval_every_frames: 20
   checkpoint_every_frames: 50
 progress: false

@@ -9,8 +9,6 @@ defaults:
 
 experiment: ladder
 progress: false
-train:
-  threads: 1
 hydra:
   sweep:
     dir: multirun/ladder/${now:%Y-%m-%d_%H-%M-%S}

@@ -14,7 +14,6 @@ defaults:
 experiment: tuning
 progress: false
 train:
-  threads: 1
   seeds: 3
   total_decisions: 60000
   eval_every_frames: 50

@@ -72,7 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--train", default="quick", help="the train preset (conf/train/)")
     parser.add_argument("--seed", type=int, default=0, help="the first seed")
     parser.add_argument("--parallel", type=int, default=2, help="separate runs at a time")
-    parser.add_argument("--batched-threads", type=int, default=0, help="the batched run's torch threads (0: default)")
+    parser.add_argument(
+        "--batched-threads", type=int, default=1, help="the batched run's torch threads (0: torch's, every core)"
+    )
     parser.add_argument("--override", action="append", default=[], help="a training override for every run")
     parser.add_argument(
         "--separate-override", action="append", default=[], help="a training override for the separate runs only"

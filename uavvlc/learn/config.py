@@ -93,10 +93,12 @@ class TrainConfig:
     eval_seed: int = 10_000  # held-out seeds start here, far from the training seeds
     checkpoint_every_frames: int = 20
     device: str = "cpu"
-    threads: int = 0  # torch threads; 0 leaves torch's default
+    # torch threads; 0 leaves torch's default (every core). One: a second thread hardly speeds up
+    # this project's small ops, and one leaves a 2-core machine's second core to the evaluation worker
+    threads: int = 1
     # the periodic evaluations and the final evaluation's references (heuristic, ceiling, random)
-    # computed in a worker process beside training, on another core (uavvlc/learn/evaluation_worker.py);
-    # the same numbers
+    # computed in a worker process beside training, on cores of its own (uavvlc/learn/evaluation_worker.py):
+    # the same numbers; not started where the run's threads and the worker's outnumber the cores
     evaluation_worker: bool = True
     # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
     # batch and their networks stacked (uavvlc/learn/seed_batch.py); one run folder per seed

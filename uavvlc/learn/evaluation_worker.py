@@ -12,7 +12,9 @@ process, which computes them on another core while the run trains:
 
 The worker builds the same envs from the same seeds and the same actor, and runs with the run's
 torch threads, so its numbers are the inline ones, bit for bit on CPU (tested: ``metrics.csv`` and
-``summary.json`` alike with and without it). It serves a waiting periodic evaluation first (the
+``summary.json`` alike with and without it). It needs cores of its own for those threads: a run
+whose threads and the worker's would outnumber its cores does not start it, and says so
+(:func:`no_room`). It serves a waiting periodic evaluation first (the
 run's rows wait on it), the references one policy at a time in between.
 
 The worker is ``python -m uavvlc.learn.evaluation_worker``: a fresh interpreter (a ``multiprocessing``
@@ -70,6 +72,29 @@ def reference_env(run: RunConfig):
     return make_env(run, run.train.final_eval_envs, seed=run.train.eval_seed)
 
 
+def available_cores() -> int:
+    """The cores this process may run on: its affinity (a SLURM allocation, a taskset), else the machine's."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def no_room(threads: int, cores: int) -> str | None:
+    """Why a worker beside a run of ``threads`` torch threads on ``cores`` cores would only slow it
+    down (None: it has room). The worker runs as many threads as the run (the same sums, the same
+    numbers), and two processes whose threads outnumber the cores fight over them: a default
+    ``train=quick`` run on 2 threads of this 2-core machine took several times longer with a
+    worker on 2 threads beside it than without (docs/training.md)."""
+    if 2 * threads <= cores:
+        return None
+    room = f"; train.threads={cores // 2} leaves it room" if cores >= 2 else ""
+    return (
+        f"the evaluation worker is not started: the run's {threads} torch threads and the worker's "
+        f"{threads} would share {cores} cores{room}"
+    )
+
+
 def send(stream, message) -> None:
     payload = pickle.dumps(message)
     stream.write(HEADER.pack(len(payload)) + payload)
@@ -84,7 +109,9 @@ class EvaluationWorker:
     """The worker of a run of ``seeds`` seeds (started at once); a context manager that kills it on exit."""
 
     def __init__(self, run: RunConfig, seeds: int = 1):
-        config = base64.b64encode(pickle.dumps((run, seeds))).decode()  # a few kB
+        # a few kB; the run's torch threads (train.threads=0 leaves them to torch, which a test
+        # process may have set): the worker runs as many, so its sums are the run's
+        config = base64.b64encode(pickle.dumps((run, seeds, torch.get_num_threads()))).decode()
         self.errors = tempfile.TemporaryFile()  # its stderr: a file, so a chatty worker never blocks
         self.process = subprocess.Popen(
             [*WORKER, config],
@@ -243,11 +270,10 @@ def serve(run: RunConfig, seeds: int, requests: queue.Queue, out) -> None:
 
 def main() -> None:
     signal.signal(signal.SIGUSR2, signal.SIG_IGN)  # SLURM's warning is the run's to act on
-    run, seeds = pickle.loads(base64.b64decode(sys.argv[1]))
+    run, seeds, threads = pickle.loads(base64.b64decode(sys.argv[1]))
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # whatever else prints goes to stderr
-    if run.train.threads:
-        torch.set_num_threads(run.train.threads)  # the run's threads: the same sums, the same numbers
+    torch.set_num_threads(threads)  # the run's threads: the same sums, the same numbers
     requests: queue.Queue = queue.Queue()
     threading.Thread(target=read_requests, args=(sys.stdin.buffer, requests), daemon=True).start()
     try:

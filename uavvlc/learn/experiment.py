@@ -30,7 +30,13 @@ from uavvlc.learn.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.demonstrations import Demonstrator
 from uavvlc.learn.envs import make_env
 from uavvlc.learn.evaluation import EvaluationStopped, evaluate
-from uavvlc.learn.evaluation_worker import EvaluationWorker, Unfinished, periodic_evaluation
+from uavvlc.learn.evaluation_worker import (
+    EvaluationWorker,
+    Unfinished,
+    available_cores,
+    no_room,
+    periodic_evaluation,
+)
 from uavvlc.learn.exploration import make_exploration
 from uavvlc.learn.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.metrics import CsvTable, env_metrics
@@ -271,8 +277,12 @@ class Experiment:
 
     @contextmanager
     def _evaluations_beside_training(self):
-        """The worker computing the evaluations while the run trains (without it: computed here)."""
-        if not self.run.train.evaluation_worker:
+        """The worker computing the evaluations while the run trains (without it, or without a core
+        for it: computed here)."""
+        why_not = no_room(torch.get_num_threads(), available_cores())
+        if why_not is not None and self.run.train.evaluation_worker:
+            print(f"{why_not}: the run computes its evaluations itself")
+        if not self.run.train.evaluation_worker or why_not is not None:
             yield
             return
         try:
