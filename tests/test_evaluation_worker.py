@@ -22,13 +22,6 @@ from uavvlc.learn.update import build_loss
 from uavvlc.train import train
 
 REFERENCES = ("heuristic", "ceiling", "random")
-# one torch thread: the run's and the worker's fit this 2-core machine (with torch's default two,
-# a run does not start its worker: test_a_run_without_a_core_for_the_worker_does_not_start_it)
-ONE = "train.threads=1"
-
-
-def tiny(*overrides):
-    return compose_run(ONE, *overrides)
 
 
 def message_code(message) -> str:
@@ -67,7 +60,7 @@ def summaries_alike(one: dict, other: dict) -> None:
 
 @pytest.mark.parametrize(("seeds", "control"), [(1, "control.allocation=heuristic"), (2, "control.motion=agents")])
 def test_the_workers_numbers_are_the_inline_ones(seeds, control):
-    run = to_run_config(tiny(control, "train.final_eval_envs=3"))
+    run = to_run_config(compose_run(control, "train.final_eval_envs=3"))
     torch.manual_seed(7)
     env = periodic_env(run, seeds)
     actor = build_loss(env, run.algo, run.train, control_split(run.control, run.scenario), seeds=seeds).actor_network
@@ -83,10 +76,10 @@ def test_the_workers_numbers_are_the_inline_ones(seeds, control):
 
 @pytest.mark.parametrize("batch", [[], ["train.seeds=2"]], ids=["single", "batched"])
 def test_a_run_with_the_worker_is_the_run_without(tmp_path, monkeypatch, batch):
-    inline = train(tiny(*batch, "train.evaluation_worker=false"), tmp_path / "inline")
+    inline = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "inline")
     monkeypatch.setattr(experiment, "EvaluationWorker", BegunWorker)
     BegunWorker.delivered = []
-    beside = train(tiny(*batch), tmp_path / "beside")
+    beside = train(compose_run(*batch), tmp_path / "beside")
     # every periodic evaluation (frames 4 and 8) and the references came from the worker
     assert BegunWorker.delivered.count("policy") == 2 and "references" in BegunWorker.delivered
     folders = ["."] if not batch else ["seed0", "seed1"]
@@ -104,7 +97,7 @@ def test_the_run_takes_the_workers_references(tmp_path, monkeypatch):
     (the periodic evaluation it then owes, at the last frame, the run computes itself)."""
     made_up = {name: {"steady_reward": 1000.0 + i, "reward": 0.0} for i, name in enumerate(REFERENCES)}
     fake_worker(monkeypatch, BEGUN + message_code(("references", made_up)))
-    summary = train(tiny("train.eval_every_frames=100"), tmp_path)
+    summary = train(compose_run("train.eval_every_frames=100"), tmp_path)
     assert summary["heuristic_policy_eval"]["steady_reward"] == 1000.0
     assert summary["random_policy_eval"]["steady_reward"] == 1002.0
 
@@ -119,9 +112,9 @@ def test_the_run_takes_the_workers_references(tmp_path, monkeypatch):
     ids=["not-begun", "died", "failed"],
 )
 def test_a_worker_that_cannot_deliver_leaves_the_run_to_compute_them(tmp_path, monkeypatch, capsys, code, note):
-    inline = train(tiny("train.evaluation_worker=false"), tmp_path / "inline")
+    inline = train(compose_run("train.evaluation_worker=false"), tmp_path / "inline")
     fake_worker(monkeypatch, code)
-    summary = train(tiny(), tmp_path / "beside")
+    summary = train(compose_run(), tmp_path / "beside")
     out = capsys.readouterr().out
     if note is None:
         assert "evaluation worker" not in out
@@ -137,11 +130,11 @@ def test_a_checkpoint_holds_the_pending_rows_and_a_resume_finishes_them(tmp_path
     """A checkpoint written while its frame's evaluation is in the worker holds that frame's row
     and the actor's weights, and does not wait: a resume (here without a worker) evaluates them and
     ends with the uninterrupted run's rows."""
-    full = train(tiny(*batch, "train.evaluation_worker=false"), tmp_path / "full")
+    full = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "full")
     # begins, takes the first request, answers nothing for 3 s, exits: the run computes it itself
     take_request = "import struct, time; sys.stdin.buffer.read(struct.unpack('>Q', sys.stdin.buffer.read(8))[0]); "
     fake_worker(monkeypatch, BEGUN + take_request + "time.sleep(3)")
-    train(tiny(*batch), tmp_path / "part", stop_after_frames=4)
+    train(compose_run(*batch), tmp_path / "part", stop_after_frames=4)
     folder = "." if not batch else "seed1"
     last = tmp_path / "part" / folder / "checkpoints" / "last.pt"
     state = checkpoint.load(last)
@@ -149,13 +142,13 @@ def test_a_checkpoint_holds_the_pending_rows_and_a_resume_finishes_them(tmp_path
     (held,) = state["held_rows"]
     assert held["frame"] == 4 and "eval/reward" not in held["rows"][0] and held["actor_state"]
     if not batch:
-        resumed = train(tiny(f"resume={last}", "train.evaluation_worker=false"), tmp_path / "resumed")
+        resumed = train(compose_run(f"resume={last}", "train.evaluation_worker=false"), tmp_path / "resumed")
         assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
         assert resumed["final_eval"] == full["final_eval"]
         return
     # seed 1's part, as a single run holds it: it resumes as one (a single run's last bits differ
     # from a batched one's, so here its rows are checked for their evaluations, not against the batch)
-    train(tiny(f"resume={last}", "seed=1", "train.evaluation_worker=false"), tmp_path / "resumed")
+    train(compose_run(f"resume={last}", "seed=1", "train.evaluation_worker=false"), tmp_path / "resumed")
     lines = (tmp_path / "resumed" / "metrics.csv").read_text().splitlines()
     header, values = lines[0].split(","), [line.split(",") for line in lines[1:]]
     evaluated = [row[header.index("frame")] for row in values if row[header.index("eval/reward")]]
@@ -164,7 +157,7 @@ def test_a_checkpoint_holds_the_pending_rows_and_a_resume_finishes_them(tmp_path
 
 def test_a_stop_while_waiting_stops_and_close_kills_the_worker(monkeypatch):
     fake_worker(monkeypatch, BEGUN + "import time; time.sleep(600)")
-    worker = EvaluationWorker(to_run_config(tiny()))
+    worker = EvaluationWorker(to_run_config(compose_run()))
     assert worker.wait_until_begun(60)
     with pytest.raises(EvaluationStopped):
         worker.reference_results(should_stop=lambda: True)
@@ -175,7 +168,7 @@ def test_a_stop_while_waiting_stops_and_close_kills_the_worker(monkeypatch):
 
 def test_a_resume_may_switch_the_worker():
     def run(*overrides):
-        return to_run_config(tiny(*overrides))
+        return to_run_config(compose_run(*overrides))
 
     off = ["train.evaluation_worker=false"]
     assert resume_config(run(), run(*off), off).train.evaluation_worker is False
