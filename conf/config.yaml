@@ -21,5 +21,5 @@ hydra:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${short_dirname:${hydra.job.override_dirname}}
   callbacks:
-    failed_jobs:  # a sweep with a failed job exits with status 1 (uavvlc/learn/sweep_status.py)
-      _target_: uavvlc.learn.sweep_status.FailedJobsExitStatus
+    failed_jobs:  # a sweep with a failed job exits with status 1 (uavvlc/learn/run/sweep_status.py)
+      _target_: uavvlc.learn.run.sweep_status.FailedJobsExitStatus

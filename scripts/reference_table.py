@@ -3,7 +3,7 @@
     .venv/bin/python scripts/reference_table.py [--envs 32] [--seed 10000]
 
 Each row: whole episodes from reset on the held-out scenarios of the evaluation ([D14], through
-:func:`uavvlc.learn.evaluation.evaluate`, the path of every run's references), steady state (last
+:func:`uavvlc.learn.evaluation.episodes.evaluate`, the path of every run's references), steady state (last
 10% of frames) and episode mean, mean ± sd over the scenarios. About 2.5 minutes for the table
 (10 rows) on this 2-core machine.
 """
@@ -16,7 +16,7 @@ import torch
 
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.evaluation import evaluate, make_policy
+from uavvlc.learn.evaluation.episodes import evaluate, make_policy
 
 SCENARIOS = {  # row label -> ScenarioConfig overrides
     "default (F=3, M=9)": {},

@@ -5,7 +5,7 @@ from tensordict import TensorDict
 
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.transforms import AgentDone
+from uavvlc.learn.designs.agent_done import AgentDone
 
 
 def make_env(batch_size: int = 4, seed: int = 0, **scenario) -> UavVlcEnv:
@@ -43,7 +43,7 @@ def transitions(env: UavVlcEnv, steps: int, **rollout) -> TensorDict:
 
 def poison_critic_loss(monkeypatch, at_call: int = 6) -> None:
     """Make the ``at_call``-th critic loss of ``MultiAgentDDPGLoss`` NaN (a diverging update)."""
-    from uavvlc.learn.loss import MultiAgentDDPGLoss
+    from uavvlc.learn.algorithms.ddpg_loss import MultiAgentDDPGLoss
 
     original, calls = MultiAgentDDPGLoss.critic_loss, {"n": 0}
 

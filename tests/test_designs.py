@@ -8,8 +8,9 @@ from torchrl.envs.utils import check_env_specs
 from helpers import make_env, start_from
 from uavvlc.env.actions import ControlSplit
 from uavvlc.learn.config import DesignConfig
-from uavvlc.learn.designs import RelativeFeatures, WaypointMotion
-from uavvlc.learn.envs import with_control
+from uavvlc.learn.designs.env import with_control
+from uavvlc.learn.designs.relative_features import RelativeFeatures
+from uavvlc.learn.designs.waypoint import WaypointMotion
 from uavvlc.policies import HeuristicPolicy
 
 
@@ -79,14 +80,14 @@ def test_relative_features_env_extends_the_observation_only():
 
 def test_behaviour_cloning_term_is_weight_times_mean_squared_distance():
     from helpers import transitions
-    from uavvlc.learn.config import AlgoConfig, TrainConfig, load_group_option
-    from uavvlc.learn.demonstrations import DEMONSTRATION_ACTION
-    from uavvlc.learn.update import build_loss
+    from uavvlc.learn.algorithms.ddpg_update import build_loss
+    from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+    from uavvlc.learn.designs.demonstrations import DEMONSTRATION_ACTION
 
     torch.manual_seed(0)
     env = make_env(4, num_uavs=2, num_users=2)
     hp = TrainConfig(actor_hidden=[8], local_critic_hidden=[8], global_critic_hidden=[8])
-    loss = build_loss(env, load_group_option("algo", "modified", AlgoConfig), hp, bc_weight=2.5)
+    loss = build_loss(env, load_group_option("algo", "modified", DdpgConfig), hp, bc_weight=2.5)
     batch = transitions(env, 3)
     demos = batch[:5].select(("agents", "observation")).clone()
     demos[DEMONSTRATION_ACTION] = torch.rand(5, 2, env.cfg.action_dim) * 2 - 1
@@ -99,7 +100,7 @@ def test_behaviour_cloning_term_is_weight_times_mean_squared_distance():
 
 
 def test_demonstrator_writes_the_heuristics_target_as_its_waypoint_command():
-    from uavvlc.learn.demonstrations import Demonstrator
+    from uavvlc.learn.designs.demonstrations import Demonstrator
 
     env = make_env(3, num_uavs=2, num_users=4, user_mobility="static")
     td = env.reset()

@@ -3,7 +3,7 @@
 import torch
 
 from helpers import make_env
-from uavvlc.learn.diagnostics import action_saturation, discounted_returns
+from uavvlc.learn.evaluation.diagnostics import action_saturation, discounted_returns
 
 
 def test_discounted_returns_by_hand():

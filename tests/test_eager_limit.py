@@ -12,8 +12,8 @@ import torch
 from helpers import make_env
 from helpers import transitions as rollout_transitions
 from uavvlc.bench.limit import EagerLimit, storage_from
-from uavvlc.learn.config import ALGORITHMS, AlgoConfig, TrainConfig, load_group_option
-from uavvlc.learn.update import Updater, build_loss
+from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
+from uavvlc.learn.config import ALGORITHMS, DdpgConfig, TrainConfig, load_group_option
 
 HP = TrainConfig(actor_hidden=[16, 8], local_critic_hidden=[16], global_critic_hidden=[16, 8], batch_size=16)
 
@@ -26,7 +26,7 @@ def transitions(loss, env, steps=8):
 
 @pytest.mark.parametrize("name", ALGORITHMS)
 def test_limit_matches_the_project_update(name):
-    algo = load_group_option("algo", name, AlgoConfig)
+    algo = load_group_option("algo", name, DdpgConfig)
     env = make_env(8, num_uavs=3, num_users=4)
     torch.manual_seed(0)
     loss = build_loss(env, algo, HP)

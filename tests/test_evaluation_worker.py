@@ -12,13 +12,15 @@ import pytest
 import torch
 
 from test_train import compose_run, rows
-from uavvlc.learn import checkpoint, evaluation_worker, experiment
+from uavvlc.learn.algorithms.ddpg_update import build_loss
 from uavvlc.learn.config import control_split
-from uavvlc.learn.evaluation import EvaluationStopped
-from uavvlc.learn.evaluation_worker import EvaluationWorker, periodic_env, periodic_evaluation, reference_env
-from uavvlc.learn.references import reference_evaluations
-from uavvlc.learn.run_config import resume_config, to_run_config
-from uavvlc.learn.update import build_loss
+from uavvlc.learn.config.compose import resume_config, to_run_config
+from uavvlc.learn.evaluation import worker as evaluation_worker
+from uavvlc.learn.evaluation.episodes import EvaluationStopped
+from uavvlc.learn.evaluation.references import reference_evaluations
+from uavvlc.learn.evaluation.worker import EvaluationWorker, periodic_env, periodic_evaluation, reference_env
+from uavvlc.learn.records import checkpoint
+from uavvlc.learn.run import experiment
 from uavvlc.train import train
 
 REFERENCES = ("heuristic", "ceiling", "random")

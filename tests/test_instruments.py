@@ -10,19 +10,20 @@ from hydra import compose, initialize_config_dir
 from helpers import make_env, start_from
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env.actions import ControlSplit
+from uavvlc.learn.algorithms.ddpg_update import build_loss
 from uavvlc.learn.config import (
     CONF_DIR,
-    AlgoConfig,
     ControlConfig,
+    DdpgConfig,
     TrainConfig,
     control_split,
     load_group_option,
     register_configs,
 )
-from uavvlc.learn.envs import with_control
-from uavvlc.learn.references import reference_evaluations
-from uavvlc.learn.transforms import HEURISTIC_ACTION, AgentDone
-from uavvlc.learn.update import build_loss
+from uavvlc.learn.designs.agent_done import AgentDone
+from uavvlc.learn.designs.control import HEURISTIC_ACTION
+from uavvlc.learn.designs.env import with_control
+from uavvlc.learn.evaluation.references import reference_evaluations
 from uavvlc.policies import CeilingPolicy, HeuristicPolicy, RandomPolicy, make_policy
 from uavvlc.report import ladder as ladder_report
 
@@ -123,7 +124,7 @@ def test_random_reference_is_random_on_the_agents_part_only_and_references_see_t
     assert RandomPolicy(env).shape[-1] == 3
     refs = reference_evaluations(env, split, seed=7)
     plain = env.base_env
-    from uavvlc.learn.evaluation import evaluate
+    from uavvlc.learn.evaluation.episodes import evaluate
 
     assert refs["heuristic"] == evaluate(HeuristicPolicy(plain), plain, 7)
     assert refs["ceiling"] == evaluate(CeilingPolicy(plain), plain, 7)
@@ -144,7 +145,7 @@ def partial_batch(algo: str, motion: str, allocation: str):
     split = ControlSplit(3, motion, allocation)
     env = with_control(make_env(4, num_uavs=2, num_users=3, decisions_per_frame=2, frames_per_episode=2), split)
     hp = TrainConfig(actor_hidden=[16], local_critic_hidden=[16], global_critic_hidden=[16])
-    loss = build_loss(env, load_group_option("algo", algo, AlgoConfig), hp, split)
+    loss = build_loss(env, load_group_option("algo", algo, DdpgConfig), hp, split)
     data = AgentDone.from_env(env)(env.rollout(6, break_when_any_done=False)).reshape(-1)
     return loss, data.select(*loss.in_keys), split
 
@@ -240,7 +241,7 @@ def test_ladder_table_rows_closures_best_margin_and_verdict(tmp_path):
 # -- the references in the evaluate command and in a run's summary -------------------------------
 def test_evaluate_cli_random_under_partial_control_and_refusals(tmp_path):
     from uavvlc import evaluate as evaluate_cli
-    from uavvlc.learn.evaluation import evaluate
+    from uavvlc.learn.evaluation.episodes import evaluate
 
     def composed(*overrides):
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
@@ -290,7 +291,7 @@ QUICK_CONTROL_RUNS = {("modified", "control.motion=heuristic"), ("ddpg", "contro
     [pytest.param(*run, marks=() if run in QUICK_CONTROL_RUNS else pytest.mark.slow) for run in CONTROL_RUNS],
 )
 def test_partial_control_trains_and_evaluates_for_every_algorithm(tmp_path, algo, control):
-    from uavvlc.learn.evaluation import evaluate
+    from uavvlc.learn.evaluation.episodes import evaluate
     from uavvlc.train import train
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
@@ -298,8 +299,8 @@ def test_partial_control_trains_and_evaluates_for_every_algorithm(tmp_path, algo
     summary = train(cfg, tmp_path)
     assert {"final_eval", "heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval"} <= set(summary)
     # the checkpoint's actor chooses the agents' part, evaluated under the same control
-    from uavvlc.learn.checkpoint import load_policy
-    from uavvlc.learn.envs import make_env as run_env
+    from uavvlc.learn.designs.env import make_env as run_env
+    from uavvlc.learn.evaluation.trained import load_policy
 
     actor, run = load_policy(tmp_path / "checkpoints" / "final.pt")
     env = run_env(run, 2, seed=run.train.eval_seed)

@@ -4,9 +4,9 @@ import pytest
 import torch
 
 from helpers import make_env, transitions
-from uavvlc.learn.config import AlgoConfig, TrainConfig, load_group_option
-from uavvlc.learn.models import ACTION, OBS
-from uavvlc.learn.update import Updater, build_loss
+from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
+from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.networks.ddpg import ACTION, OBS
 
 SMALL = TrainConfig(actor_hidden=[32], local_critic_hidden=[32], global_critic_hidden=[32, 16])
 
@@ -16,7 +16,7 @@ def batch_and_loss(algo="modified", n=32, seed=0, **train):
     env = make_env(4, num_uavs=3, num_users=4)
     data = transitions(env, n // 4)
     hp = TrainConfig(**{**SMALL.__dict__, **train})
-    return data, build_loss(env, load_group_option("algo", algo, AlgoConfig), hp)
+    return data, build_loss(env, load_group_option("algo", algo, DdpgConfig), hp)
 
 
 def actor_weight(loss):
@@ -153,7 +153,7 @@ def test_policy_delay_actors_and_targets_change_only_every_d_updates():
 def test_soft_target_update_is_a_lerp_by_tau():
     _, loss = batch_and_loss("maddpg")
     perturb_targets(loss)
-    from uavvlc.learn.loss import SoftTargetUpdate
+    from uavvlc.learn.algorithms.ddpg_loss import SoftTargetUpdate
 
     online = [p for net in loss.online_networks().values() for p in net.parameters()]
     before = [p.clone() for net in loss.target_networks().values() for p in net.parameters()]
@@ -166,7 +166,7 @@ def test_soft_target_update_is_a_lerp_by_tau():
 
 def twin_local_loss(algo="modified"):
     batch, loss = batch_and_loss(algo)
-    algo_cfg = load_group_option("algo", algo, AlgoConfig)
+    algo_cfg = load_group_option("algo", algo, DdpgConfig)
     algo_cfg.twin_local_critic = True
     torch.manual_seed(1)
     env = make_env(4, num_uavs=3, num_users=4)

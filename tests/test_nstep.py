@@ -4,9 +4,9 @@ import torch
 from tensordict import TensorDict
 
 from helpers import make_env, transitions
-from uavvlc.learn.config import AlgoConfig, TrainConfig, load_group_option
-from uavvlc.learn.nstep import AGENT_STEPS, STEPS, NStepReturns
-from uavvlc.learn.update import build_loss
+from uavvlc.learn.algorithms.ddpg_update import build_loss
+from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.designs.nstep import AGENT_STEPS, STEPS, NStepReturns
 
 GAMMA = 0.5
 
@@ -71,7 +71,7 @@ def test_loss_discounts_the_bootstrap_by_gamma_to_the_m():
     env = make_env(4, num_uavs=2, num_users=2, decisions_per_frame=2, frames_per_episode=2)
     hp = TrainConfig(actor_hidden=[8], local_critic_hidden=[8], global_critic_hidden=[8], gamma=0.9, n_step=3)
     for algo in ("modified", "ddpg"):
-        loss = build_loss(env, load_group_option("algo", algo, AlgoConfig), hp)
+        loss = build_loss(env, load_group_option("algo", algo, DdpgConfig), hp)
         loss.algo.target_noise = 0.0  # the global target deterministic
         data = transitions(env, 6).reshape(4, 6)
         batch = NStepReturns(3, 0.9)(data).reshape(-1).select(*loss.in_keys)

@@ -14,8 +14,8 @@ from uavvlc.config import ConfigError
 from uavvlc.env.allocation import associate
 from uavvlc.env.channel import channel_gain
 from uavvlc.learn.config import CONF_DIR
-from uavvlc.learn.evaluation import evaluate, make_policy
-from uavvlc.learn.metrics import ENV_METRICS
+from uavvlc.learn.evaluation.episodes import evaluate, make_policy
+from uavvlc.learn.records.metrics import ENV_METRICS
 from uavvlc.matching import greedy_match
 from uavvlc.policies import HeuristicPolicy, RandomPolicy
 from uavvlc.train import train

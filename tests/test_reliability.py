@@ -24,8 +24,8 @@ from hydra import compose, initialize_config_dir
 
 from helpers import make_env, poison_critic_loss, start_from
 from uavvlc.config import ConfigError
-from uavvlc.learn import checkpoint
-from uavvlc.learn.guards import NonFiniteWeights, StopSignals
+from uavvlc.learn.records import checkpoint
+from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
 from uavvlc.train import CONF_DIR, train
 
 TINY = [
@@ -111,7 +111,7 @@ def test_unknown_keys_and_non_finite_values_fail_before_any_work(tmp_path, overr
 
 # 5 ------------------------------------------------------------------------------------------
 def test_a_signal_is_honoured_within_one_update(tmp_path, monkeypatch):
-    from uavvlc.learn.update import Updater
+    from uavvlc.learn.algorithms.ddpg_update import Updater
 
     original, calls = Updater.update, {"n": 0}
 
@@ -157,7 +157,7 @@ def test_a_sequential_sweep_stops_launching_after_a_signal(tmp_path):
 
 # 6 ------------------------------------------------------------------------------------------
 def test_last_good_holds_finite_weights_when_an_update_poisons_them(tmp_path, monkeypatch):
-    from uavvlc.learn.update import Updater
+    from uavvlc.learn.algorithms.ddpg_update import Updater
 
     original, calls = Updater.update, {"n": 0}
 
@@ -189,7 +189,7 @@ class Exploit:
 
 
 def test_a_crafted_checkpoint_is_refused_without_running_its_code(tmp_path):
-    from uavvlc.learn.evaluation import make_policy
+    from uavvlc.learn.evaluation.episodes import make_policy
 
     marker, crafted = tmp_path / "pwned", tmp_path / "crafted.pt"
     torch.save({"config": {}, "loss": Exploit(marker)}, crafted, pickle_protocol=pickle.HIGHEST_PROTOCOL)
@@ -308,7 +308,7 @@ def test_a_failed_start_in_a_fresh_folder_leaves_nothing(tmp_path, monkeypatch):
 
 
 def test_only_a_folder_of_hydras_files_is_removed(tmp_path):
-    from uavvlc.learn.run_folder import discard_failed_start
+    from uavvlc.learn.records.run_folder import discard_failed_start
 
     for extra in ("notes.txt", ".hydra/original/config.yaml", "checkpoints/last.pt"):
         folder = tmp_path / extra.replace("/", "_")
@@ -322,7 +322,7 @@ def test_only_a_folder_of_hydras_files_is_removed(tmp_path):
 
 
 def test_a_checkpoint_cannot_choose_where_its_run_files_go(tmp_path):
-    from uavvlc.learn.run_folder import restore_run_files
+    from uavvlc.learn.records.run_folder import restore_run_files
 
     hydra_dir = tmp_path / "run" / ".hydra"
     restore_run_files(hydra_dir, {"../../escaped.yaml": "x", "config.yaml": "seed: 1\n", "run.sh": "x"})
@@ -343,7 +343,7 @@ def test_a_second_run_in_a_folder_that_holds_one_is_refused(tmp_path, stopped):
 
 
 def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(tmp_path, monkeypatch, capsys):
-    import uavvlc.learn.experiment as trainer
+    import uavvlc.learn.run.experiment as trainer
 
     original = trainer.evaluate
 
@@ -379,7 +379,7 @@ def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(t
 
 
 def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
-    from uavvlc.learn.update import Updater
+    from uavvlc.learn.algorithms.ddpg_update import Updater
 
     original, calls = Updater.update, {"n": 0}
 
@@ -404,7 +404,7 @@ def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
 @pytest.mark.parametrize("rate", [2e9, 1e12, 1e300])
 def test_the_heuristic_meets_any_minimum_rate_the_config_accepts(rate):
     from uavvlc.config import ScenarioConfig
-    from uavvlc.learn.evaluation import evaluate
+    from uavvlc.learn.evaluation.episodes import evaluate
     from uavvlc.policies import CeilingPolicy, HeuristicPolicy
 
     ScenarioConfig(min_user_rate=rate).validate()  # accepted
@@ -482,7 +482,7 @@ def test_evaluate_names_a_checkpoint_it_cannot_use(tmp_path, monkeypatch, stoppe
 
 @pytest.mark.parametrize("umask", [0o022, 0o002, 0o077])
 def test_checkpoints_and_summaries_respect_the_umask(tmp_path, umask):
-    from uavvlc.learn.run_folder import write_text_atomic
+    from uavvlc.learn.records.run_folder import write_text_atomic
 
     previous = os.umask(umask)
     try:
@@ -507,7 +507,7 @@ def test_a_nan_ends_the_run_with_a_summary_naming_it(tmp_path, monkeypatch):
 
 
 def test_the_steady_state_is_the_last_tenth_of_an_episodes_frames():
-    from uavvlc.learn.evaluation import summarize_episodes
+    from uavvlc.learn.evaluation.episodes import summarize_episodes
 
     # 20 frames of 2 decisions, 3 scenarios: the steady state is frames 19 and 20 (steps 36 to 39)
     frames, per_frame, scenarios = 20, 2, 3

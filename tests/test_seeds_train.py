@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 
 from test_train import compose_run, rows
 from uavvlc.config import ConfigError
-from uavvlc.learn import checkpoint
+from uavvlc.learn.records import checkpoint
 from uavvlc.report.sweep import read_sweep
 from uavvlc.train import train
 
@@ -114,17 +114,17 @@ def test_one_seed_is_the_single_run(tmp_path):
 
 def test_a_batch_starts_each_seed_where_its_single_run_starts(tmp_path):
     """Seed k's initial weights, and its stream, are those its single run has after setting up."""
-    from uavvlc.learn.experiment import Experiment
-    from uavvlc.learn.run_config import to_run_config
-    from uavvlc.learn.seed_batch import SeedBatch
-    from uavvlc.learn.seed_runs import seed_runs
-    from uavvlc.learn.seed_state import seed_loss_state
+    from uavvlc.learn.config.compose import to_run_config
+    from uavvlc.learn.networks.seed_state import seed_loss_state
+    from uavvlc.learn.run.experiment import Experiment
+    from uavvlc.learn.seeds.batch import SeedBatch
+    from uavvlc.learn.seeds.folders import seed_runs
 
     runs = seed_runs(to_run_config(compose_run("seed=3", "train.seeds=2")))
     batch = SeedBatch(runs, [tmp_path / "batch" / f"seed{run.seed}" for run in runs])
     for k, run in enumerate(runs):
         single = Experiment(run, tmp_path / f"single{run.seed}")
-        assert torch.equal(batch.streams.generators[k].get_state(), torch.get_rng_state())
-        state = seed_loss_state(batch.loss.state_dict(), batch.template, 2, k)
-        for key, value in single.loss.state_dict().items():
+        assert torch.equal(batch.algorithm.streams.generators[k].get_state(), torch.get_rng_state())
+        state = seed_loss_state(batch.algorithm.loss.state_dict(), batch.algorithm.template, 2, k)
+        for key, value in single.algorithm.loss.state_dict().items():
             assert torch.equal(state[key], value), key

@@ -11,11 +11,11 @@ from hydra import compose, initialize_config_dir
 
 from helpers import transitions
 from uavvlc.env.streams import BlockGenerator
+from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss, summarize, summarize_seeds
 from uavvlc.learn.config import control_split
-from uavvlc.learn.envs import make_env
-from uavvlc.learn.run_config import to_run_config
-from uavvlc.learn.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
-from uavvlc.learn.update import Updater, build_loss, summarize, summarize_seeds
+from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.designs.env import make_env
+from uavvlc.learn.networks.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
 from uavvlc.train import CONF_DIR
 
 SMALL = [

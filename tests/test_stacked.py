@@ -5,8 +5,8 @@ import torch
 from torch import nn
 from torchrl.modules import MLP, MultiAgentMLP
 
-from uavvlc.learn.models import JointMLP, TwinJointValue
-from uavvlc.learn.stacked import MultiAgentStackedMLP, StackedMLP, joint_input, substituted_joint_input
+from uavvlc.learn.networks.ddpg import JointMLP, TwinJointValue
+from uavvlc.learn.networks.stacked import MultiAgentStackedMLP, StackedMLP, joint_input, substituted_joint_input
 
 F, IN, OUT, CELLS = 3, 5, 4, [7, 6]
 

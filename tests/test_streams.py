@@ -7,8 +7,8 @@ from torchrl.modules import AdditiveGaussianModule
 from helpers import make_env
 from uavvlc.env import UavVlcEnv
 from uavvlc.env.streams import BlockGenerator
-from uavvlc.learn.exploration import SeedGaussianNoise
-from uavvlc.learn.models import ACTION
+from uavvlc.learn.algorithms.exploration import SeedGaussianNoise
+from uavvlc.learn.networks.ddpg import ACTION
 
 SEEDS = (11, 12, 13)
 

@@ -1,10 +1,10 @@
-"""The one adapter to TorchRL's internals (uavvlc/learn/torchrl_adapter.py): the collector's carrier."""
+"""The one adapter to TorchRL's internals (uavvlc/learn/run/torchrl_adapter.py): the collector's carrier."""
 
 import torch
 from torchrl.collectors import Collector
 
 from helpers import make_env
-from uavvlc.learn.torchrl_adapter import collector_carrier, restore_collector_carrier
+from uavvlc.learn.run.torchrl_adapter import collector_carrier, restore_collector_carrier
 
 
 def test_carrier_is_the_next_batchs_start_and_restoring_it_restarts_there():

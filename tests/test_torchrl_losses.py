@@ -18,9 +18,9 @@ from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
 
 from helpers import make_env, transitions
-from uavvlc.learn.config import AlgoConfig, TrainConfig, load_group_option
-from uavvlc.learn.models import ACTION, LOCAL_Q, OBS
-from uavvlc.learn.update import build_loss
+from uavvlc.learn.algorithms.ddpg_update import build_loss
+from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.networks.ddpg import ACTION, LOCAL_Q, OBS
 
 HP = TrainConfig(actor_hidden=[16, 16], local_critic_hidden=[16, 16], global_critic_hidden=[16], gamma=0.9)
 
@@ -28,7 +28,7 @@ HP = TrainConfig(actor_hidden=[16, 16], local_critic_hidden=[16, 16], global_cri
 def project_and_batch(algo: str, num_uavs: int):
     torch.manual_seed(0)
     env = make_env(4, num_uavs=num_uavs, num_users=2, decisions_per_frame=2, frames_per_episode=2)
-    loss = build_loss(env, load_group_option("algo", algo, AlgoConfig), HP)
+    loss = build_loss(env, load_group_option("algo", algo, DdpgConfig), HP)
     batch = transitions(env, 6).select(*loss.in_keys)  # crosses an episode's end: done matters
     batch["next", "agents", "reward"] = torch.randn_like(batch["next", "agents", "reward"])
     assert batch["next", "agents", "done"].any()

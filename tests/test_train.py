@@ -9,7 +9,7 @@ from hydra.errors import ConfigCompositionException
 
 from helpers import poison_critic_loss
 from uavvlc.config import ConfigError
-from uavvlc.learn import checkpoint
+from uavvlc.learn.records import checkpoint
 from uavvlc.train import CONF_DIR, train
 
 # a few hundred decisions: 4 scenarios x 10 decisions per frame x 8 frames
@@ -178,7 +178,7 @@ def test_nan_loss_stops_naming_it_with_last_good_checkpoint(tmp_path, monkeypatc
 def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     import signal
 
-    import uavvlc.learn.experiment as trainer
+    import uavvlc.learn.run.experiment as trainer
 
     original = trainer.env_metrics
     frames = {"n": 0}

@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict
 
 from helpers import make_env
-from uavvlc.learn.transforms import AgentDone
+from uavvlc.learn.designs.agent_done import AgentDone
 
 
 def test_agent_done_expands_each_root_flag_to_the_agents_reward_shape():

@@ -2,7 +2,7 @@
 
 A Hydra entry point over ``conf/`` (primary config ``conf/evaluate.yaml``, the ``scenario`` group
 of training). It runs the policy deterministically for whole episodes from reset on held-out
-scenarios ([D14]) through :func:`uavvlc.learn.evaluation.evaluate`, the path training's final
+scenarios ([D14]) through :func:`uavvlc.learn.evaluation.episodes.evaluate`, the path training's final
 evaluation and its references take, so learned and reference policies are measured identically;
 it prints the episode and steady-state means with their spread over the scenarios and writes
 ``evaluation.json`` into the run folder. With ``policy=checkpoint:PATH`` the scenario is the
@@ -22,7 +22,6 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.checkpoint import CheckpointError
 from uavvlc.learn.config import (
     CONF_DIR,
     MAX_SEED,
@@ -32,9 +31,10 @@ from uavvlc.learn.config import (
     device_problem,
     register_configs,
 )
-from uavvlc.learn.envs import with_control
-from uavvlc.learn.evaluation import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
-from uavvlc.learn.run_folder import discard_failed_start
+from uavvlc.learn.designs.env import with_control
+from uavvlc.learn.evaluation.episodes import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
+from uavvlc.learn.records.checkpoint import CheckpointError
+from uavvlc.learn.records.run_folder import discard_failed_start
 from uavvlc.policies import CHECKPOINT_PREFIX
 
 

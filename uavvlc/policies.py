@@ -2,7 +2,7 @@
 heuristic, and the ceiling (no trajectory design, the heuristic's allocation).
 
 All are plain callables ``td -> td`` writing ``("agents", "action")`` ``[B, F, 3 + 2M]`` in
-``[-1, 1]``, so ``env.rollout(policy=...)`` and :func:`uavvlc.learn.evaluation.evaluate` take them
+``[-1, 1]``, so ``env.rollout(policy=...)`` and :func:`uavvlc.learn.evaluation.episodes.evaluate` take them
 as they take a trained actor. :func:`make_policy` builds one from ``"random"``, ``"heuristic"`` or ``"ceiling"``.
 
 The heuristic (docs/model.md, "Reference policies") reads the physical state under
@@ -306,7 +306,7 @@ def _horizontal_distance(points: torch.Tensor, users: torch.Tensor) -> torch.Ten
 def make_policy(spec: str, env, seed: int = 0):
     """A reference policy from ``"random"``, ``"heuristic"`` or ``"ceiling"`` (``seed`` seeds the random one).
 
-    A trained policy (``"checkpoint:PATH"``) comes from :func:`uavvlc.learn.evaluation.make_policy`.
+    A trained policy (``"checkpoint:PATH"``) comes from :func:`uavvlc.learn.evaluation.episodes.make_policy`.
     """
     if spec not in REFERENCE_POLICIES:
         raise ConfigError(f"policy={spec!r}: allowed {', '.join(POLICY_SPECS)}")

@@ -1,7 +1,7 @@
 """Train the UAVs: ``python -m uavvlc.train [algo=...] [train=quick|standard|paper] [key=value ...]``.
 
 The Hydra entry point over ``conf/``: it composes the run config, builds a
-:class:`uavvlc.learn.experiment.Experiment` in Hydra's run folder, fits it and prints the
+:class:`uavvlc.learn.run.experiment.Experiment` in Hydra's run folder, fits it and prints the
 summary line. Everything it runs lives in :mod:`uavvlc.learn`.
 """
 
@@ -15,14 +15,13 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError
-from uavvlc.learn import checkpoint
-from uavvlc.learn.checkpoint import CheckpointError, checkpoint_run_config
+from uavvlc.learn.algorithms import NonFiniteLoss
 from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, register_configs
-from uavvlc.learn.dashboard import check_logger_available
-from uavvlc.learn.experiment import Experiment
-from uavvlc.learn.guards import NonFiniteWeights, StopSignals
-from uavvlc.learn.run_config import resume_config, to_run_config
-from uavvlc.learn.run_folder import (
+from uavvlc.learn.config.compose import resume_config, to_run_config
+from uavvlc.learn.records import checkpoint
+from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config
+from uavvlc.learn.records.dashboard import check_logger_available
+from uavvlc.learn.records.run_folder import (
     backed_up_run_files,
     backup_run_files,
     check_run_folder,
@@ -31,10 +30,11 @@ from uavvlc.learn.run_folder import (
     restore_run_files,
     write_text_atomic,
 )
-from uavvlc.learn.seed_batch import SeedBatch
-from uavvlc.learn.seed_runs import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
-from uavvlc.learn.summary import summary_line
-from uavvlc.learn.update import NonFiniteLoss
+from uavvlc.learn.records.summary import summary_line
+from uavvlc.learn.run.experiment import Experiment
+from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
+from uavvlc.learn.seeds.batch import SeedBatch
+from uavvlc.learn.seeds.folders import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
 
 register_configs()
 # submitit's warnings about a cluster without accounting (every job poll) are noise: see
@@ -59,7 +59,7 @@ def train(
     written into the run folder before the config is valid and the checkpoint has loaded and
     matched; a failure until then puts the run's Hydra metadata back (``hydra_dir``: the run's
     ``.hydra`` folder, kept in its checkpoints and in ``.hydra/original/``, see
-    :mod:`uavvlc.learn.run_folder`).
+    :mod:`uavvlc.learn.records.run_folder`).
     ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
     """
     out = Path(output_dir)

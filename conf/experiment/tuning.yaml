@@ -2,7 +2,7 @@
 # The hyperparameter search of docs/results/tuning/: Hydra's Optuna sweeper (TPE) maximizes the
 # steady-state whole-episode evaluation reward ([D14], what `python -m uavvlc.train` returns) of
 # `modified` on the default scenario, scored on its mean over the seeds 0 .. train.seeds - 1 of each
-# trial (trained in one process, uavvlc/learn/seed_batch.py), two trials at a time on one thread each.
+# trial (trained in one process, uavvlc/learn/seeds/batch.py), two trials at a time on one thread each.
 # python -m uavvlc.train -m +experiment=tuning [hydra.sweeper.n_trials=N]
 # The study lives in memory (hydra-optuna-sweeper pins optuna 2.10, whose sqlite storage did not
 # work in this environment): every trial's numbers are in its run folder.

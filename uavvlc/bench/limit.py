@@ -17,7 +17,7 @@ import itertools
 
 import torch
 
-from uavvlc.learn.config import AlgoConfig, TrainConfig
+from uavvlc.learn.config import DdpgConfig, TrainConfig
 
 BATCH_KEYS = {
     "obs": ("agents", "observation"),
@@ -85,7 +85,7 @@ class Net:
 class EagerLimit:
     """One algorithm's update (critic every call, actor and targets every ``policy_delay``)."""
 
-    def __init__(self, algo: AlgoConfig, hp: TrainConfig, n_agents: int, obs_dim: int, act_dim: int, nets=None):
+    def __init__(self, algo: DdpgConfig, hp: TrainConfig, n_agents: int, obs_dim: int, act_dim: int, nets=None):
         self.algo, self.hp, self.F = algo, hp, n_agents
         self.obs_dim, self.act_dim = obs_dim, act_dim
         if nets is None:

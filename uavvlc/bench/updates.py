@@ -7,7 +7,7 @@
 
 All three run in one process on the same transitions, their calls interleaved in rounds (the
 machine's speed drifts): each figure is the median over the rounds of the mean time per call.
-The project's update is ``buffer.sample()`` then :meth:`uavvlc.learn.update.Updater.step`.
+The project's update is ``buffer.sample()`` then :meth:`uavvlc.learn.algorithms.ddpg_update.Updater.step`.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from uavvlc.bench.naive import NaiveUpdate
 from uavvlc.bench.timing import ratio, time_calls
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.config import ALGORITHMS, AlgoConfig, TrainConfig, load_group_option
-from uavvlc.learn.transforms import AgentDone
-from uavvlc.learn.update import Updater, build_loss
+from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
+from uavvlc.learn.config import ALGORITHMS, DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.designs.agent_done import AgentDone
 
 NETWORK_KEYS = ("actor_hidden", "local_critic_hidden", "global_critic_hidden")
 # a wider size between the presets; the presets' own sizes come from conf/train/
@@ -43,7 +43,7 @@ def network_sizes(name: str) -> dict[str, list[int]]:
 def transitions(num_decisions: int = 2048):
     """Transitions of the default scenario with random actions (all that any algorithm reads)."""
     env = UavVlcEnv(ScenarioConfig(), batch_size=64, seed=0)
-    keys = build_loss(env, load_group_option("algo", "modified", AlgoConfig), TrainConfig()).in_keys
+    keys = build_loss(env, load_group_option("algo", "modified", DdpgConfig), TrainConfig()).in_keys
     data = AgentDone.from_env(env)(env.rollout(num_decisions // 64, break_when_any_done=False))
     return data.reshape(-1).select(*keys)
 
@@ -66,7 +66,7 @@ def median_ratio(numerator: list[float], denominator: list[float]) -> float:
     return statistics.median(a / b for a, b in zip(numerator, denominator, strict=True))
 
 
-def update_calls(algo: AlgoConfig, hp: TrainConfig, data, per_sample: int) -> dict:
+def update_calls(algo: DdpgConfig, hp: TrainConfig, data, per_sample: int) -> dict:
     """The three implementations' updates, each a call of ``per_sample`` updates, from one
     initialization (the project and the limit draw their ``per_sample`` batches at once, as the
     training loop does within a frame; the naive loop samples per update)."""
@@ -113,7 +113,7 @@ def bench_train(args: argparse.Namespace) -> None:
     for sizes in args.sizes:
         hp = TrainConfig(batch_size=args.batch_size, **network_sizes(sizes))
         for name in args.algos:
-            algo = load_group_option("algo", name, AlgoConfig)
+            algo = load_group_option("algo", name, DdpgConfig)
             calls = update_calls(algo, hp, data, args.updates_per_sample)
             times = interleaved(calls, args.seconds, args.rounds)
             ms = {key: statistics.median(values) / args.updates_per_sample * 1e3 for key, values in times.items()}

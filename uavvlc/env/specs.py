@@ -75,7 +75,7 @@ def make_specs(cfg: ScenarioConfig, batch: int, dtype: torch.dtype, device) -> E
         ),
         # the episode's end at the root only [B, 1], as VmasEnv has it (every UAV's episode ends
         # together): what needs it per agent, shaped like the agents' reward (a per-agent value
-        # target), gets it from uavvlc.learn.transforms.AgentDone in the training pipeline, as
+        # target), gets it from uavvlc.learn.designs.agent_done.AgentDone in the training pipeline, as
         # TorchRL's multi-agent scripts do with their DoneTransform
         done=Composite(
             {flag: Categorical(2, (B, 1), dtype=torch.bool) for flag in DONE_FLAGS},

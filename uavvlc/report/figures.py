@@ -269,8 +269,8 @@ def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
     ``frames`` defaults to one episode (at most ``TRAJECTORY_DECISIONS`` decisions); it is capped
     at one episode, so that no reset breaks the tracks.
     """
-    from uavvlc.learn.checkpoint import load_policy
-    from uavvlc.learn.evaluation import make_policy
+    from uavvlc.learn.evaluation.episodes import make_policy
+    from uavvlc.learn.evaluation.trained import load_policy
 
     actor, run = load_policy(checkpoint)
     if frames is None:

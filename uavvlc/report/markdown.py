@@ -424,7 +424,8 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
     title = f"E7: {traj['algo']} policy, {short}\n{traj['frames']} frames, deterministic, env seed {traj['seed']}"
     paths = figure_trajectories(traj, root, "e7_trajectories", title)
     md.append(
-        f"Run `{where}` ({label}): its `checkpoints/final.pt` (`uavvlc.learn.checkpoint.load_policy`), rolled out "
+        f"Run `{where}` ({label}): its `checkpoints/final.pt` (`uavvlc.learn.evaluation.trained.load_policy`), "
+        "rolled out "
         f"deterministically for {traj['frames']} frames on one held-out scenario "
         f"(env seed = `train.eval_seed` = {traj['seed']}); "
         "circles: start, triangles: end of the UAVs; grey: user tracks (x: end). Right: the heuristic "

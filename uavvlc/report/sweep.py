@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from uavvlc.learn.seed_runs import batch_runs
+from uavvlc.learn.seeds.folders import batch_runs
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, typed
 from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
 from uavvlc.report.stats import Estimate, mean_ci

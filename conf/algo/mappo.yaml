@@ -1,0 +1,6 @@
+# MAPPO: PPO with a centralised state-value critic V_f(o_1..F) per UAV on r_f (TorchRL's ClipPPOLoss, GAE).
+defaults:
+  - ppo_schema
+  - _self_
+name: mappo
+centralised_critic: true

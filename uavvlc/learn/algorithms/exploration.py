@@ -1,0 +1,54 @@
+"""Exploration noise of a batched run (``train.seeds``): TorchRL's Gaussian noise, each seed's from its stream.
+
+:class:`SeedGaussianNoise` is TorchRL's ``AdditiveGaussianModule`` (the same buffers, annealing,
+state dict and projection onto the action spec) whose noise for block k of the batch (seed k's
+scenarios, seed-major) is drawn from generator k of a
+:class:`~uavvlc.env.streams.BlockGenerator`: ``torch.normal`` on the block, as the library draws
+it on a run of one seed's whole batch from torch's global generator. Without a generator it is
+the library's module itself (tested: the same actions from the same states).
+"""
+
+from __future__ import annotations
+
+from tensordict import TensorDictBase
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import AdditiveGaussianModule
+
+from uavvlc.env.streams import BlockGenerator
+from uavvlc.learn.config import TrainConfig
+from uavvlc.learn.networks.ddpg import ACTION
+
+
+class SeedGaussianNoise(AdditiveGaussianModule):
+    """``AdditiveGaussianModule`` with one random stream per seed (``generator``; None: torch's global)."""
+
+    def __init__(self, *args, generator: BlockGenerator | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.generator = generator
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self.generator is None:
+            return super().forward(tensordict)
+        if exploration_type() not in (ExplorationType.RANDOM, None):
+            return tensordict
+        action = tensordict.get(self.action_key)
+        # the library's draw (mean, std expanded to the action's shape), block by block
+        mean, std = self.mean.expand(action.shape), self.std.expand(action.shape)
+        noisy = action + self.generator.normal(mean, std) * self.sigma
+        return tensordict.set(self.action_key, self.spec[self.action_key].project(noisy))
+
+
+def make_exploration(
+    hp: TrainConfig, spec, anneal_frames: int, generator: BlockGenerator | None = None
+) -> AdditiveGaussianModule:
+    """The run's Gaussian exploration (``train.exploration_sigma_*``, annealed over ``anneal_frames``):
+    TorchRL's ``AdditiveGaussianModule`` for one seed, :class:`SeedGaussianNoise` on ``generator``'s
+    streams for a batched run."""
+    args = dict(
+        spec=spec,
+        sigma_init=float(hp.exploration_sigma_init),
+        sigma_end=float(hp.exploration_sigma_end),
+        annealing_num_steps=anneal_frames,
+        action_key=ACTION,
+    )
+    return AdditiveGaussianModule(**args) if generator is None else SeedGaussianNoise(**args, generator=generator)

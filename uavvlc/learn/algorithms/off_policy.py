@@ -1,0 +1,76 @@
+"""What the off-policy families share (the paper's DDPG family, SAC): a replay buffer per seed, n-step
+windows of what is stored (``train.n_step``), and the updates a frame owes
+(``train.updates_per_decision`` of its decisions, once ``train.init_random_decisions`` and a batch's
+worth are in)."""
+
+from __future__ import annotations
+
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from uavvlc.learn.algorithms.base import Algorithm
+from uavvlc.learn.designs.nstep import NStepReturns
+from uavvlc.learn.records import checkpoint
+
+
+class OffPolicyAlgorithm(Algorithm):
+    """Replay, n-step targets and the owed updates; a family adds its loss and its :meth:`update`."""
+
+    checkpoint_keys = ("loss", "updater", "buffer")
+
+    def _setup_data(self) -> None:
+        """n-step windows (train.n_step > 1; the metrics stay the steps'), then one replay buffer
+        per seed (batches of train.batch_size are drawn by the updates, a frame's at once)."""
+        hp = self.hp
+        self.nstep = NStepReturns(hp.n_step, hp.gamma) if hp.n_step > 1 else None
+        self.buffers = [self._replay(hp.buffer_size) for _ in range(self.seeds)]
+        self.buffer = self.buffers[0]  # a single run's
+
+    def _replay(self, size: int) -> TensorDictReplayBuffer:
+        return TensorDictReplayBuffer(storage=LazyTensorStorage(size, device=self.env.device))
+
+    @property
+    def in_keys(self) -> list:
+        """What a stored transition keeps (what the loss reads)."""
+        return self.loss.in_keys
+
+    def process_batch(self, data: TensorDictBase) -> TensorDictBase:
+        """n-step windows, ``n - 1`` decisions late (train.n_step > 1); else the frame as collected."""
+        return data if self.nstep is None else self.nstep(data)
+
+    def extend(self, stored: TensorDictBase) -> None:
+        """A frame's transitions into the replay (a batched run's: seed k's block into seed k's)."""
+        if not stored.numel():
+            return
+        if self.seeds == 1:
+            self.buffer.extend(stored.select(*self.in_keys).reshape(-1))
+            return
+        for buffer, part in zip(self.buffers, stored.chunk(self.seeds), strict=True):
+            buffer.extend(part.select(*self.in_keys).reshape(-1))
+
+    def due_updates(self, progress, decisions_per_frame: int) -> int | None:
+        """The updates this frame owes (None before the random decisions and a batch's worth are
+        in); every seed's alike (their buffers fill alike)."""
+        hp = self.hp
+        if progress.decisions < hp.init_random_decisions or len(self.buffer) < hp.batch_size:
+            return None
+        progress.owed_updates += hp.updates_per_decision * decisions_per_frame
+        due = int(progress.owed_updates)
+        progress.owed_updates -= due
+        return due
+
+    def replay_state(self) -> dict:
+        """The checkpoint entries of the data: the replay (up to its filled length) and the n-step
+        windows still pending."""
+        return {
+            "buffer": checkpoint.buffer_state(self.buffer),
+            "nstep": None if self.nstep is None else self.nstep.state_dict(),
+        }
+
+    def load_replay_state(self, state: dict) -> None:
+        checkpoint.load_buffer_state(self.buffer, state["buffer"])
+        if self.nstep is not None:
+            self.nstep.load_state_dict(state["nstep"])
+
+    def required_keys(self) -> list[str]:
+        return [*super().required_keys(), *(["nstep"] if self.nstep is not None else [])]

@@ -1,0 +1,164 @@
+"""Structured configs of the learning side (SPEC 8), registered in Hydra's ConfigStore.
+
+``algo`` names the algorithm and its family (each family's own keys: :mod:`.algorithms`);
+``train`` holds the hyperparameters and the budget; ``logger`` where metrics go; ``control`` and
+``design`` partial control [D15] and the designs of SPEC 8b. Hydra checks keys and types against
+these dataclasses when it composes; :func:`uavvlc.learn.config.checks.validate_run` checks ranges
+and names before any work starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from omegaconf import MISSING, OmegaConf
+
+from uavvlc.config import ScenarioConfig
+
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"  # the Hydra config tree, beside the package
+# the algorithms are the options of conf/algo/ (each defined there once), the paper's first
+ALGORITHMS = tuple(
+    sorted((p.stem for p in (CONF_DIR / "algo").glob("*.yaml")), key=lambda name: (name != "modified", name))
+)
+
+
+@dataclass
+class AlgoConfig:
+    """Which algorithm trains the agents: its name (``conf/algo/<name>.yaml``) and its family, the
+    module of ``uavvlc/learn/algorithms/`` that trains it. Each family's own keys are in its schema,
+    a subclass of this one (:mod:`uavvlc.learn.config.algorithms`)."""
+
+    name: str = MISSING
+    family: str = MISSING  # ddpg (the paper's five), sac (masac, isac) or ppo (mappo, ippo)
+
+    def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
+        """The family's checks of ``run`` as ``(key, ok, allowed)``: its own keys, and the settings
+        of other groups it does not do (refused naming the pair)."""
+        return []
+
+
+@dataclass
+class TrainConfig:
+    """Hyperparameters and budget. The defaults are ``train=quick`` (the README's main job);
+    ``train=standard`` (conf/train/standard.yaml) is the budget experiments are judged at here,
+    ``train=paper`` SPEC 8's."""
+
+    total_decisions: int = 20_000  # env steps summed over the B scenarios
+    num_envs: int = 8  # B scenarios collected side by side; one collector batch is one frame of each
+    init_random_decisions: int = 800  # uniform random actions first, to seed the buffer
+    updates_per_decision: float = 0.25  # paper: 1
+    batch_size: int = 64
+    buffer_size: int = 50_000
+    actor_hidden: list[int] = field(default_factory=lambda: [64, 64])
+    local_critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
+    global_critic_hidden: list[int] = field(default_factory=lambda: [128, 64])
+    lr_actor: float = 9e-5  # this and the next three: the best trial of docs/results/tuning/
+    lr_critic: float = 3.4e-4
+    gamma: float = 0.99
+    # n-step value targets (beyond SPEC 8's one-step ones; 1: the paper's): every backup reaches
+    # n decisions ahead (uavvlc/learn/designs/nstep.py)
+    n_step: int = 1
+    tau: float = 0.0055
+    exploration_sigma_init: float = 0.32
+    exploration_sigma_end: float = 0.05
+    exploration_anneal_fraction: float = 0.6  # of total_decisions
+    # c of c * mean(x^2) on the actors' pre-tanh outputs x, added to the actor loss (beyond SPEC 8;
+    # 0: off). Saturated actions pass almost no gradient (docs/results/tuning/)
+    actor_saturation_penalty: float = 0.0
+    eval_every_frames: int = 25  # frames (of N slots) of training between periodic evaluations
+    eval_envs: int = 8  # held-out scenarios of the periodic evaluations (whole episodes, [D14])
+    final_eval_envs: int = 32  # held-out scenarios of the final evaluation and the references [D14]
+    eval_seed: int = 10_000  # held-out seeds start here, far from the training seeds
+    checkpoint_every_frames: int = 20
+    device: str = "cpu"
+    # torch threads; 0 leaves torch's default (every core). One: a second thread hardly speeds up
+    # this project's small ops, and one leaves a 2-core machine's second core to the evaluation worker
+    threads: int = 1
+    # the periodic evaluations and the final evaluation's references (heuristic, ceiling, random)
+    # computed in a worker process beside training, on cores of its own (uavvlc/learn/evaluation/worker.py):
+    # the same numbers; not started where the run's threads and the worker's outnumber the cores
+    evaluation_worker: bool = True
+    # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
+    # batch and their networks stacked (uavvlc/learn/seeds/batch.py); one run folder per seed
+    seeds: int = 1
+
+
+@dataclass
+class LoggerConfig:
+    backend: str = "csv"  # csv (always written), wandb, tensorboard
+    project: str = "uavvlc"
+    wandb_mode: str = "offline"  # offline by default: no network needed
+
+
+@dataclass
+class ControlConfig:
+    """[D15] Who chooses each part of the UAVs' action: ``agents`` (the learned policy) or ``heuristic``."""
+
+    motion: str = "agents"  # the frame-level u_acc
+    allocation: str = "agents"  # the slot-level u_assoc and u_pow
+
+
+WAYPOINTS = ("none", "uav", "users", "cone")
+
+
+@dataclass
+class DesignConfig:
+    """Learning designs beyond the paper's flat one (SPEC 8b), each an option over every algorithm;
+    the defaults are the paper's design (docs/training.md, "Designs")."""
+
+    # the motion action as a hover target flown by the heuristic's controller: "uav" (an offset
+    # from the UAV, waypoint_range m per unit on every axis) or "users" (an offset from the UAV's
+    # cluster of users, the heuristic's, waypoint_range m per unit, and an altitude in [z_min, z_max])
+    # or "cone" (as users, the horizontal offset in units of the cone's ground radius at that altitude)
+    waypoint: str = "none"
+    waypoint_range: float = 25.0  # m per unit of the waypoint command
+    # each user's offset from the UAV and how far outside its cone it is, appended to the observation
+    relative_features: bool = False
+    # DDPGfD / TD3+BC: this many decisions of the heuristic (summed over the scenarios), in the
+    # agents' action space, collected before training: executed with Gaussian noise
+    # (demonstration_noise) into the replay, and their clean actions in a replay of their own for a
+    # behaviour-cloning term bc_weight * mean ||pi(o) - a_demo||^2 in the actor loss
+    demonstrations: int = 0
+    demonstration_noise: float = 0.3
+    bc_weight: float = 0.0
+
+
+@dataclass
+class RunConfig:
+    scenario: ScenarioConfig = MISSING
+    algo: AlgoConfig = MISSING
+    train: TrainConfig = MISSING
+    logger: LoggerConfig = MISSING
+    control: ControlConfig = field(default_factory=ControlConfig)
+    design: DesignConfig = field(default_factory=DesignConfig)
+    seed: int = 0
+    experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
+    resume: str | None = None  # a checkpoint file to continue from
+    progress: bool = True
+
+
+def short_dirname(text: str, limit: int = 100) -> str:
+    """A folder name from ``hydra.job.override_dirname``, cut (with a hash) to stay under file-name limits."""
+    if len(text) <= limit:
+        return text
+    import hashlib
+
+    return f"{text[: limit - 9]}_{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+
+
+def register_configs() -> None:
+    """The structured configs in Hydra's ConfigStore and the ``short_dirname`` resolver of ``conf/``."""
+    from hydra.core.config_store import ConfigStore
+
+    from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
+
+    OmegaConf.register_new_resolver("short_dirname", short_dirname, replace=True)
+
+    cs = ConfigStore.instance()
+    cs.store(name="run_schema", node=RunConfig)
+    cs.store(group="scenario", name="scenario_schema", node=ScenarioConfig)
+    for family, schema in ALGO_SCHEMAS.items():  # conf/algo/<name>.yaml: defaults [<family>_schema]
+        cs.store(group="algo", name=f"{family}_schema", node=schema)
+    cs.store(group="train", name="train_schema", node=TrainConfig)
+    cs.store(group="logger", name="logger_schema", node=LoggerConfig)

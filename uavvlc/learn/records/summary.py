@@ -1,0 +1,79 @@
+"""A run's ``summary.json`` and the line the trainer prints at its end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
+    """Mean of ``key`` over the first (or last) 10% of the rows, at least one row."""
+    values = [row[key] for row in rows if key in row]
+    if not values:
+        return None
+    window = max(1, len(values) // 10)
+    chosen = values[:window] if first else values[-window:]
+    return sum(chosen) / len(chosen)
+
+
+def run_summary(
+    rows: list[dict],
+    evaluations: dict,
+    checkpoint: Path | None,
+    timing: dict,
+    stopped: str | None,
+    error: str | None = None,
+) -> dict:
+    """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic``, ``ceiling`` (each an
+    :func:`uavvlc.learn.evaluation.episodes.evaluate` result, or None when the run stopped early); ``stopped``: the
+    signal that stopped it; ``error``: what ended it otherwise (non-finite numbers); ``checkpoint``:
+    the one it leaves (None: none was written)."""
+    last = rows[-1] if rows else {}
+    return {
+        "frames": len(rows),
+        "decisions": last.get("decisions", 0),
+        "updates": last.get("updates", 0),
+        "first_frames_reward": window_mean(rows, "train/reward", first=True),
+        "last_frames_reward": window_mean(rows, "train/reward", first=False),
+        "final_eval": evaluations.get("final"),
+        "random_policy_eval": evaluations.get("random"),
+        "heuristic_policy_eval": evaluations.get("heuristic"),
+        "ceiling_policy_eval": evaluations.get("ceiling"),
+        "stopped_by": stopped,
+        "error": error,
+        "checkpoint": None if checkpoint is None else str(checkpoint),
+        **timing,
+    }
+
+
+def summary_line(summary: dict) -> str:
+    """Training's first and last frames, then the whole-episode evaluations side by side."""
+
+    def number(value) -> str:
+        return "n/a" if value is None else f"{value:.4f}"
+
+    line = (
+        f"reward: training first frames {number(summary['first_frames_reward'])} -> last frames "
+        f"{number(summary['last_frames_reward'])}"
+    )
+    final = summary.get("final_eval")
+    if summary.get("error"):
+        return line + f"; ended by {summary['error']}"
+    if final is None:
+        when = "during" if str(summary.get("checkpoint")).endswith("final.pt") else "before"  # final.pt: trained
+        return line + f"; stopped by {summary.get('stopped_by')} {when} the final evaluation"
+    parts = []
+    for label, key in (
+        ("learned", "final_eval"),
+        ("heuristic", "heuristic_policy_eval"),
+        ("ceiling", "ceiling_policy_eval"),
+        ("random", "random_policy_eval"),
+    ):
+        result = summary.get(key)
+        if result is None:  # a summary written before the ceiling reference [D17]
+            continue
+        parts.append(f"{label} {number(result['steady_reward'])} / {number(result['reward'])}")
+    return (
+        line
+        + f"; whole-episode evaluation on {final['scenarios']} held-out scenarios, steady state / episode mean: "
+        + ", ".join(parts)
+    )

@@ -1,0 +1,469 @@
+"""One training run (SPEC 8): an :class:`Experiment` built from a run config, then :meth:`fit`.
+
+The loop reads top to bottom: collect one frame (K decisions of every scenario), store it,
+update, log the frame's row, evaluate every ``eval_every_frames``, checkpoint, and honour a
+signal; at the end, the whole-episode evaluation of the learned policy and of the references
+([D14]) and ``summary.json``. The parts are built by small ``_setup_*`` methods (as BenchMARL's
+``Experiment``); :meth:`state_dict` is the checkpoint and :meth:`load_state_dict` the resume.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+
+from uavvlc.learn.algorithms import NonFiniteLoss, make_algorithm
+from uavvlc.learn.config import RunConfig, control_split
+from uavvlc.learn.designs.agent_done import AgentDone
+from uavvlc.learn.designs.env import make_env
+from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate
+from uavvlc.learn.evaluation.references import reference_evaluations
+from uavvlc.learn.evaluation.worker import (
+    EvaluationWorker,
+    Unfinished,
+    available_cores,
+    no_room,
+    periodic_evaluation,
+)
+from uavvlc.learn.records import checkpoint
+from uavvlc.learn.records.dashboard import ProgressBar, close_dashboard, make_dashboard
+from uavvlc.learn.records.metrics import CsvTable, env_metrics
+from uavvlc.learn.records.run_folder import write_text_atomic
+from uavvlc.learn.records.summary import run_summary
+from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals, non_finite
+from uavvlc.learn.run.torchrl_adapter import collector_carrier, restore_collector_carrier
+
+
+@dataclass
+class Progress:
+    """The run's counters (a checkpoint's ``progress``)."""
+
+    frame: int = 0
+    decisions: int = 0
+    updates: int = 0
+    owed_updates: float = 0.0  # fractional updates carried to the next frame
+
+
+@dataclass
+class HeldRows:
+    """A frame's metrics rows (one per seed) held back until its periodic evaluation is in (and
+    every earlier frame's): a checkpoint holds them as they are, to be finished on resume."""
+
+    frame: int
+    rows: list[dict]
+    actor_state: dict | None = None  # the actor's weights at the frame: its evaluation is pending
+
+    def state_dict(self) -> dict:
+        return asdict(self)
+
+
+# what a checkpoint must hold for a resume (load_state_dict), beside its algorithm's entries
+CHECKPOINT_KEYS = ("progress", "rows", "carrier", "env_rng", "torch_rng")
+
+
+class Experiment:
+    """Env, algorithm (networks, loss, exploration, buffer: :mod:`uavvlc.learn.algorithms`),
+    collector and logging of one run."""
+
+    seeds = 1  # runs stepped in one batch (uavvlc.learn.seeds.batch.SeedBatch: train.seeds)
+
+    def __init__(
+        self,
+        run: RunConfig,
+        output_dir: str | Path,
+        stop_after_frames: int | None = None,
+        run_files: dict[str, str] | None = None,
+        signals: StopSignals | None = None,
+    ):
+        self.run, self.out = run, Path(output_dir)
+        self.run_files = dict(run_files or {})  # the run's Hydra metadata (.hydra/*), kept in checkpoints
+        self._setup_schedule(stop_after_frames)
+        torch.manual_seed(run.seed)
+        self._setup_task()
+        self._setup_algorithm()
+        self.table = CsvTable(self.out / "metrics.csv")
+        self._setup_run_state(signals)
+
+    # -- setup ---------------------------------------------------------------------------------
+    def _setup_schedule(self, stop_after_frames: int | None) -> None:
+        """Threads, the frames, the exploration's annealing, the counters (one seed's)."""
+        run, hp = self.run, self.run.train
+        self.stop_after_frames = stop_after_frames  # acts like a SIGTERM after that many frames (tests)
+        if hp.threads:
+            torch.set_num_threads(hp.threads)
+        self.decisions_per_frame = hp.num_envs * run.scenario.decisions_per_frame  # one collector batch
+        self.total_frames = max(1, hp.total_decisions // self.decisions_per_frame)
+        self.anneal_frames = max(1, int(hp.exploration_anneal_fraction * self.total_frames))
+        self.progress = Progress()
+
+    def _setup_run_state(self, signals: StopSignals | None) -> None:
+        self.signals = signals or StopSignals()  # uavvlc.train's, entered before the run is set up
+        self.stopped_by: str | None = None  # a signal's name, or stop_after_frames
+        self.update_time = 0.0
+        self.start: float | None = None  # when the training loop started (perf_counter)
+        self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
+        self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
+        self.evaluation_worker: EvaluationWorker | None = None  # while fit() runs, with train.evaluation_worker
+        self.held: list[HeldRows] = []  # rows not yet written, their evaluations in the worker
+        self.dashboard = self.bar = None  # while the loop runs
+        self.snapshot_actor = None  # a copy of the actor, for a held evaluation computed here
+
+    def _setup_task(self) -> None:
+        run, hp = self.run, self.run.train
+        # under partial control [D15] each env is wrapped by HeuristicControl (the agents' part only)
+        self.split = control_split(run.control, run.scenario)
+        self.env = make_env(run, hp.num_envs, seed=run.seed)
+        self.eval_env = make_env(run, hp.eval_envs, seed=hp.eval_seed)
+        self.final_env = make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
+        self.reference_env = self.final_env  # the references' scenarios: the final evaluation's
+
+    @property
+    def seed_values(self) -> list[int]:
+        return [self.run.seed]
+
+    def _setup_algorithm(self) -> None:
+        """The run's algorithm: its networks, loss, optimizers, exploration and buffers (a batched
+        run's seeds stacked in them)."""
+        seeds = self.seed_values if self.seeds > 1 else None
+        self.algorithm = make_algorithm(self.run, self.env, self.anneal_frames, seeds)
+
+    def _setup_collector(self) -> None:
+        remaining = max(1, self.total_frames - self.progress.frame)
+        per_batch = self.seeds * self.decisions_per_frame  # the collector counts every seed's decisions
+        random_decisions = max(0, self.algorithm.random_decisions() - self.progress.decisions)
+        self.collector = Collector(
+            self.env,
+            self.algorithm.collection_policy(),
+            frames_per_batch=per_batch,
+            total_frames=remaining * per_batch,
+            init_random_frames=self.seeds * random_decisions,
+            postproc=AgentDone.from_env(self.env),  # the per-agent episode end the critics' targets read
+            auto_register_policy_transforms=False,
+        )
+
+    # -- checkpoints ---------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            **self.algorithm.state_dict(),
+            "progress": asdict(self.progress),
+            "rows": self.table.rows,
+            "held_rows": [held.state_dict() for held in self.held],
+            "carrier": collector_carrier(self.collector).to_dict(),
+            "env_rng": self.env.rng.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "config": OmegaConf.to_container(OmegaConf.structured(self.run)),
+            "run_files": self.run_files,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Continue exactly where ``state`` was taken (call before :meth:`fit`); a checkpoint that
+        lacks a part or does not fit this run raises :class:`~uavvlc.learn.records.checkpoint.CheckpointError`
+        here, before anything is written."""
+        needed = [key for key in (*self.algorithm.required_keys(), *CHECKPOINT_KEYS) if key not in state]
+        if needed:
+            raise checkpoint.CheckpointError(f"not a whole uavvlc checkpoint: it has no {', '.join(needed)}")
+        try:
+            self.algorithm.load_state_dict(state)
+            self.progress = Progress(**state["progress"])
+            self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
+            self.held = [HeldRows(**held) for held in state.get("held_rows", [])]  # finished in fit
+            TensorDict(state["carrier"], batch_size=self.env.batch_size)  # read by fit: checked now
+        except (RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError) as err:
+            raise checkpoint.CheckpointError(
+                f"the checkpoint does not fit this run's networks or buffers: {type(err).__name__}: "
+                f"{checkpoint.one_line(err)}"
+            ) from None
+        files = state.get("run_files")
+        self.run_files = dict(files) if isinstance(files, dict) and files else self.run_files
+        self.resume_state = state
+
+    def save(self, name: str) -> Path:
+        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written)."""
+        self._check_weights("before writing a checkpoint")
+        path = checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
+        self.last_verified = path
+        return path
+
+    def _check_weights(self, when: str) -> None:
+        bad = non_finite(self.algorithm.named_weights())
+        if not bad:
+            return
+        kept = self._keep_last_good()
+        raise NonFiniteWeights(f"non-finite weights {when} (after update {self.algorithm.updates}): {bad[:5]}; {kept}")
+
+    def _keep_last_good(self) -> str:
+        """``last_good.pt`` from the newest checkpoint whose weights were finite (if any)."""
+        target = self.out / "checkpoints" / "last_good.pt"
+        if self.last_verified is None or not self.last_verified.is_file():
+            return "no checkpoint with finite weights was written before"
+        if self.last_verified != target:
+            shutil.copyfile(self.last_verified, target)
+        return f"the last state with finite weights is in {target}"
+
+    # -- the loop ------------------------------------------------------------------------------
+    def fit(self) -> dict:
+        """Train to ``train.total_decisions``; returns the summary (also written as summary.json).
+
+        Every end writes ``summary.json`` saying how the run ended: done; stopped by a signal
+        (``stopped_by``; in training with ``last.pt``, in the final evaluation with ``final.pt``
+        whole and ``final_eval`` null; a second signal exits at once with the last checkpoint
+        written); non-finite numbers (``error``, then re-raised).
+        """
+        # the handlers stay through the final evaluation: SLURM's warning can land there too;
+        # the evaluations are computed beside training from the start (train.evaluation_worker)
+        with self.signals, self._evaluations_beside_training():
+            try:
+                final = self._train()
+                evaluations = self._final_evaluations(final)
+            except (NonFiniteLoss, NonFiniteWeights) as err:
+                good = self.out / "checkpoints" / "last_good.pt"
+                self._write_summary({}, good if good.is_file() else None, error=str(err))
+                raise
+            except SystemExit:  # the second signal: out at once, the summary saying so
+                if self.signals.second is None:
+                    raise
+                self.stopped_by = f"{self.signals.received}, then {self.signals.second}"
+                print(f"\n{self.stopped_by}: exited at once; the last checkpoint written: {self.last_verified}")
+                self._write_summary({}, self.last_verified)
+                raise
+        return self._write_summary(evaluations, final)
+
+    @contextmanager
+    def _evaluations_beside_training(self):
+        """The worker computing the evaluations while the run trains (without it, or without a core
+        for it: computed here)."""
+        why_not = no_room(torch.get_num_threads(), available_cores())
+        if why_not is not None and self.run.train.evaluation_worker:
+            print(f"{why_not}: the run computes its evaluations itself")
+        if not self.run.train.evaluation_worker or why_not is not None:
+            yield
+            return
+        try:
+            with EvaluationWorker(self.run, self.seeds) as self.evaluation_worker:
+                for held in self.held:  # a resumed checkpoint's pending evaluations
+                    if held.actor_state is not None:
+                        self.evaluation_worker.submit(held.frame, held.actor_state)
+                yield
+        finally:
+            self.evaluation_worker = None
+
+    def _reference_evaluations(self, should_stop) -> dict:
+        """The references (heuristic, ceiling, random): the worker's, else computed here."""
+        if self.evaluation_worker is not None:
+            try:
+                return self.evaluation_worker.reference_results(should_stop)
+            except Unfinished:
+                pass
+        return reference_evaluations(self.reference_env, self.split, self.run.train.eval_seed, should_stop)
+
+    def _train(self) -> Path:
+        """The loop, to the end or a stop; returns the checkpoint it leaves (final.pt or last.pt)."""
+        if self.resume_state is None:
+            self.algorithm.collect_demonstrations()
+        self._setup_collector()
+        self._resume_streams()
+        remaining = self.total_frames - self.progress.frame
+        self.dashboard = make_dashboard(self.run, self.out)
+        self.bar = ProgressBar(self.run.progress, remaining)
+        self.start = start = time.perf_counter()
+        try:
+            for data in self.collector if remaining > 0 else []:
+                self._log(self._train_on(data, start))
+                if self._checkpoint_or_stop():
+                    return self.out / "checkpoints" / "last.pt"
+            return self.save("final.pt")
+        finally:
+            self.collector.shutdown()
+            close_dashboard(self.dashboard, self.run.logger.backend)
+            self.bar.close()
+            self.dashboard = self.bar = None
+
+    def _write_summary(self, evaluations: dict, final: Path | None, error: str | None = None) -> dict:
+        self._write_held_rows(wait=True)  # rows still held (an error between checkpoints)
+        elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
+        timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
+        summary = run_summary(self.table.rows, evaluations, final, timing, self.stopped_by, error)
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.out / "summary.json", json.dumps(summary, indent=2))  # whole or not at all
+        return summary
+
+    def _resume_streams(self) -> None:
+        """After a resume: the metric rows, the collector's carried step and the random streams."""
+        resume = self.resume_state
+        if resume is None:
+            return
+        self.table.rewrite()
+        carrier = TensorDict(resume["carrier"], batch_size=self.env.batch_size)
+        restore_collector_carrier(self.collector, carrier)
+        self.env.rng.set_state(resume["env_rng"])
+        torch.set_rng_state(resume["torch_rng"])
+
+    def _train_on(self, data, start: float) -> list[dict]:
+        """Store one frame, run the updates it is owed, and return its metrics rows (one per seed)."""
+        progress, algorithm = self.progress, self.algorithm
+        algorithm.extend(algorithm.process_batch(data))  # n-step windows: n - 1 steps late
+        progress.decisions += data.numel() // self.seeds
+        progress.frame += 1
+        due = algorithm.due_updates(progress, self.decisions_per_frame)
+        terms = self._run_updates(due) if due is not None else None
+        losses = [{} for _ in range(self.seeds)] if terms is None else algorithm.summarize(terms)
+        algorithm.frame_done(progress.frame)
+        self.collector.update_policy_weights_()
+        elapsed = time.perf_counter() - start
+        return [self._row(part, own, elapsed) for part, own in zip(data.chunk(self.seeds), losses, strict=True)]
+
+    def _row(self, data, losses: dict[str, float], elapsed: float) -> dict:
+        """One frame's metrics row of the scenarios ``data`` (one seed's) and its last update's losses."""
+        progress = self.progress
+        row = {"frame": progress.frame, "decisions": progress.decisions, "updates": progress.updates}
+        row |= env_metrics(data, "train/") | {f"train/{k}": v for k, v in losses.items()}
+        row |= {"decisions_per_s": progress.decisions / elapsed, "updates_per_s": progress.updates / elapsed}
+        row |= self.algorithm.frame_metrics()
+        return row
+
+    def _run_updates(self, due: int):
+        """``due`` updates of the algorithm; the last one's outputs (None: none was done)."""
+        tic = time.perf_counter()
+        algorithm = self.algorithm
+        try:
+            terms, done = algorithm.update(due, should_stop=lambda: self.signals.stop_requested)
+        except NonFiniteLoss as err:
+            self.progress.updates = algorithm.updates  # the parameters are those before the bad update
+            raise NonFiniteLoss(f"{err}: stopped; {self._last_good_after_bad_loss()}") from None
+        self.progress.owed_updates += due - done  # stopped by a signal: the rest is still owed
+        self.progress.updates = algorithm.updates
+        self._check_weights("after this frame's updates")
+        self.update_time += time.perf_counter() - tic
+        return terms
+
+    def _last_good_after_bad_loss(self) -> str:
+        """The loss was checked before its step: the weights are finite unless an earlier step broke them."""
+        if not non_finite(self.algorithm.named_weights()):
+            return f"last good state in {self.save('last_good.pt')}"
+        return self._keep_last_good()
+
+    # -- rows and periodic evaluations ------------------------------------------------------------
+    def _tables(self) -> list[CsvTable]:
+        """The metric tables, one per seed."""
+        return [self.table]
+
+    def _log(self, rows: list[dict]) -> None:
+        """A frame's rows (one per seed): their episode means, their periodic evaluation (here, or
+        sent to the worker: the rows are then held until it is in), written in frame order."""
+        for k, (table, row) in enumerate(zip(self._tables(), rows, strict=True)):
+            self._episode_means(table.rows + [held.rows[k] for held in self.held], row)
+        held = HeldRows(self.progress.frame, rows)
+        if self._evaluates(held.frame):
+            if self.evaluation_worker is None:
+                self._fill_evaluation(
+                    held, periodic_evaluation(self.algorithm.actor, self.eval_env, self.run, self.seeds)
+                )
+            else:
+                held.actor_state = {k: v.detach().clone() for k, v in self.algorithm.actor.state_dict().items()}
+                self.evaluation_worker.submit(held.frame, held.actor_state)
+        self.held.append(held)
+        if self.bar is not None:
+            self.bar.update(rows[0])  # the frame is done: the bar moves now, the rows follow
+        self._write_held_rows(wait=False)
+
+    @staticmethod
+    def _fill_evaluation(held: HeldRows, results: list[dict]) -> None:
+        for row, result in zip(held.rows, results, strict=True):
+            row |= {f"eval/{k}": v for k, v in result.items()}
+        held.actor_state = None
+
+    def _write_held_rows(self, wait: bool) -> None:
+        """Write the held rows whose evaluations are in, in order; ``wait``: all of them (the run's
+        end, done or stopped), waiting for the worker or computing them here."""
+        while self.held:
+            held = self.held[0]
+            if held.actor_state is not None:
+                results = self._held_evaluation(held, wait)
+                if results is None:
+                    return
+                self._fill_evaluation(held, results)
+            self.held.pop(0)
+            for table, row in zip(self._tables(), held.rows, strict=True):
+                table.append(row)
+            if self.dashboard is not None:
+                self.dashboard.log_metrics({k: v for k, v in held.rows[0].items() if k != "frame"}, step=held.frame)
+
+    def _held_evaluation(self, held: HeldRows, wait: bool) -> list[dict] | None:
+        """The periodic evaluation of ``held``: the worker's (None: not yet, and not ``wait``), or,
+        when the worker cannot deliver, computed here from the actor's weights at that frame."""
+        if self.evaluation_worker is not None:
+            try:
+                return self.evaluation_worker.policy(held.frame, wait)
+            except Unfinished:
+                pass
+        if self.snapshot_actor is None:
+            self.snapshot_actor = copy.deepcopy(self.algorithm.actor)
+        self.snapshot_actor.load_state_dict(held.actor_state)
+        return periodic_evaluation(self.snapshot_actor, self.eval_env, self.run, self.seeds)
+
+    def _episode_means(self, rows: list[dict], row: dict) -> None:
+        """At an episode's last frame, ``row`` gains the episode's means (``rows``: the frames before)."""
+        frames_per_episode = self.run.scenario.frames_per_episode
+        if self.progress.frame % frames_per_episode == 0:  # an episode ended: its means
+            episode = rows[max(0, len(rows) - frames_per_episode + 1) :] + [row]
+            for key in [k for k in row if k.startswith("train/")]:
+                values = [r[key] for r in episode if key in r]
+                row[f"episode/{key[6:]}"] = sum(values) / len(values)
+
+    def _evaluates(self, frame: int) -> bool:
+        """Whether a periodic evaluation follows ``frame``."""
+        return frame % self.run.train.eval_every_frames == 0 or frame == self.total_frames
+
+    def _stops(self) -> bool:
+        """A periodic checkpoint when due; whether the run stops here (a signal, or stop_after_frames)."""
+        if self.progress.frame % self.run.train.checkpoint_every_frames == 0:
+            self.save("last.pt")
+        if self.signals.stop_requested:
+            self.stopped_by = self.signals.received
+        elif self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
+            self.stopped_by = "stop_after_frames"
+        return bool(self.stopped_by)
+
+    def _checkpoint_or_stop(self) -> bool:
+        if not self._stops():
+            return False
+        path = self.save("last.pt")
+        print(
+            f"\n{self.stopped_by} received: checkpoint written to {path}; continue it with "
+            f"python -m uavvlc.train \"resume='{path}'\" (the run's config comes from the checkpoint; "
+            "add \"hydra.run.dir='<this run folder>'\" to continue in the same folder)"
+        )
+        return True
+
+    def _final_evaluations(self, final: Path) -> dict:
+        """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references
+        (heuristic, ceiling [D17], random on the agents' part). A signal stops it at its next
+        step: no evaluation then (``final_eval`` null), the training and ``final.pt`` are whole."""
+        if self.stopped_by:
+            return {}
+        env, seed = self.final_env, self.run.train.eval_seed
+
+        def should_stop() -> bool:
+            return self.signals.stop_requested
+
+        try:
+            learned = evaluate(self.algorithm.actor, env, seed, should_stop)
+            return {"final": learned} | self._reference_evaluations(should_stop)
+        except EvaluationStopped:
+            self.stopped_by = self.signals.received
+        print(
+            f"\n{self.stopped_by} received during the final evaluation: training is complete and {final} "
+            f'is whole; evaluate it with python -m uavvlc.evaluate "policy=checkpoint:{final}", or redo '
+            f"the final evaluation with python -m uavvlc.train \"resume='{final}'\" \"hydra.run.dir='{self.out}'\""
+        )
+        return {}
