@@ -93,7 +93,6 @@ def test_a_seeds_checkpoint_resumes_as_a_single_run(tmp_path):
     "overrides, allowed",
     [
         (["train.seeds=0"], "an integer >= 1"),
-        (["train.seeds=2", "design.demonstrations=40", "design.bc_weight=1.0"], "1 with design.demonstrations"),
         (["train.seeds=2", "resume=x.pt"], "1 with resume="),
     ],
 )

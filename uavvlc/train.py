@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError
 from uavvlc.learn.algorithms import NonFiniteLoss
-from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, register_configs
+from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, not_batched, register_configs
 from uavvlc.learn.config.compose import resume_config, to_run_config
 from uavvlc.learn.records import checkpoint
 from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config
@@ -35,6 +35,7 @@ from uavvlc.learn.run.experiment import Experiment
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
 from uavvlc.learn.seeds.batch import SeedBatch
 from uavvlc.learn.seeds.folders import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
+from uavvlc.learn.seeds.sequence import SeedSequence
 
 register_configs()
 # submitit's warnings about a cluster without accounting (every job poll) are noise: see
@@ -73,7 +74,7 @@ def train(
             raise
         backup_run_files(hydra_dir)  # the run starts: its own copy, for a failed attempt to put back
         out.mkdir(parents=True, exist_ok=True)
-        if isinstance(experiment, SeedBatch):  # every seed's run folder, each a single run's
+        if isinstance(experiment, SeedBatch | SeedSequence):  # every seed's run folder, each a single run's
             write_seed_folders(out, experiment.members)
         else:  # the resolved config, also outside Hydra (whole or not at all: the report reads it)
             write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(OmegaConf.structured(experiment.run)))
@@ -105,15 +106,17 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
     return experiment
 
 
-def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> SeedBatch:
-    """A batched run (``train.seeds > 1``), checked (its seed folders too) before anything is written."""
+def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> SeedBatch | SeedSequence:
+    """A run of several seeds (``train.seeds > 1``), checked (its seed folders too) before anything
+    is written: batched, or its seeds one after another where it is not batched (``not_batched``)."""
     check_logger_available(run.logger.backend)
     check_device("train.device", run.train.device)
     runs = seed_runs(run)
     folders = seed_folders(out, runs)
     files = read_run_files(hydra_dir)
     own_files = [seed_run_files(files, single.seed) for single in runs]
-    return SeedBatch(runs, folders, stop_after_frames=stop_after_frames, run_files=own_files, signals=signals)
+    kind = SeedSequence if not_batched(run) else SeedBatch
+    return kind(runs, folders, stop_after_frames=stop_after_frames, run_files=own_files, signals=signals)
 
 
 def load_resume(path: str) -> dict:

@@ -1,5 +1,6 @@
 # @package _global_
-# E3: modified MADDPG against MADDPG, decentralized MADDPG and DDPG (the paper's baseline figure).
+# E3: modified MADDPG against MADDPG, decentralized MADDPG and DDPG (the paper's baseline figure), and
+# beside them TorchRL's SAC (masac, isac) and PPO (mappo, ippo) families.
 # python -m uavvlc.train -m +experiment=algorithms [budget=quick|paper] [hydra/launcher=joblib|submitit_local|slurm]
 defaults:
   - override /budget: quick
@@ -11,4 +12,4 @@ hydra:
     dir: multirun/algorithms/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      algo: modified,modified_team,maddpg,dec_maddpg,ddpg
+      algo: modified,modified_team,maddpg,dec_maddpg,ddpg,masac,isac,mappo,ippo

@@ -111,7 +111,7 @@ EXPERIMENTS = {
         Experiment(
             "E3",
             "algorithms",
-            "modified MADDPG against MADDPG, dec-MADDPG and DDPG",
+            "modified MADDPG against MADDPG, dec-MADDPG and DDPG; beside them the SAC and PPO families",
             ("algo.name",),
             ("algo", "algo.name"),
             Figure("curves", "E3: algorithms"),
@@ -127,6 +127,12 @@ EXPERIMENTS = {
                     "`scenario.global_reward=team`).",
                     "modified",
                     ("modified_team",),
+                ),
+                PairwiseClaim(
+                    "Beyond the paper: the proposed (modified) MADDPG earns more reward than TorchRL's SAC and PPO "
+                    "families (masac, isac, mappo, ippo) on the same budget (E3).",
+                    "modified",
+                    ("masac", "isac", "mappo", "ippo"),
                 ),
             ),
         ),

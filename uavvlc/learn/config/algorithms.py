@@ -92,8 +92,14 @@ class PpoConfig(AlgoConfig):
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         on_policy = ("design.demonstrations", "design.bc_weight", "train.actor_saturation_penalty")
+        hp = run.train
+        frames = hp.total_decisions // (hp.num_envs * run.scenario.decisions_per_frame)
         return [
-            ("algo.rollout_frames", self.rollout_frames >= 1, "an integer >= 1"),
+            (
+                "algo.rollout_frames",
+                1 <= self.rollout_frames <= frames,
+                f"an integer in [1, {frames}] (the run's frames)",
+            ),
             ("algo.epochs", self.epochs >= 1, "an integer >= 1"),
             ("algo.minibatch_size", self.minibatch_size >= 1, "an integer >= 1"),
             ("algo.clip_epsilon", self.clip_epsilon > 0, "a number > 0"),

@@ -67,7 +67,8 @@ def validate_run(run: RunConfig) -> RunConfig:
 
 def not_batched(run: RunConfig) -> list[str]:
     """The settings of ``run`` that a batched run (``train.seeds > 1``) does not do (yet): with any
-    of them its seeds run one job each (the ladder and the experiments fall back to a seed list)."""
+    of them ``train.seeds`` runs its seeds one after another (``uavvlc.learn.seeds.sequence``), and
+    the ladder runs them one job each."""
     settings = ["design.demonstrations"] if run.design.demonstrations else []
     if run.algo.family != "ddpg":  # the seed dimension is carried by the paper's family's networks only
         settings.append(f"algo={run.algo.name!r}")
@@ -75,9 +76,8 @@ def not_batched(run: RunConfig) -> list[str]:
 
 
 def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
-    """``train.seeds``: how many, and what a batched run does not do (yet)."""
+    """``train.seeds``: how many; a resume continues one seed."""
     seeds = run.train.seeds
-    unbatched = not_batched(run)
     return [
         ("train.seeds", seeds >= 1, "an integer >= 1"),
         (
@@ -85,7 +85,6 @@ def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
             run.seed + seeds <= MAX_SEED,
             f"at most 2**63 - seed={run.seed} (the seeds are seed, seed + 1, ...)",
         ),
-        ("train.seeds", seeds == 1 or not unbatched, f"1 with {', '.join(unbatched)} (not batched)"),
         ("train.seeds", seeds == 1 or not run.resume, "1 with resume= (a batched run resumes seed by seed)"),
     ]
 

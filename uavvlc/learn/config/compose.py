@@ -31,14 +31,17 @@ def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
 
 
 def algo_schema(node: DictConfig) -> type[AlgoConfig]:
-    """The schema of ``node.algo``: its family's (``algo.family``; without one, a checkpoint made
-    before the families were: the family of ``conf/algo/<algo.name>.yaml``)."""
+    """The schema of ``node.algo``: its family's, the family of ``conf/algo/<algo.name>.yaml`` (a
+    checkpoint made before the families has no ``algo.family``); a ``family`` that is not its
+    name's is refused here, before its keys are read against another family's schema."""
     algo = node.get("algo") or {}
-    family = algo.get("family")
-    if family is None and algo.get("name") is not None:
-        family = algorithm_family(str(algo.get("name")))
-    if family not in ALGO_SCHEMAS:
-        raise ConfigError(f"algo.family={family!r}: allowed one of {list(ALGO_SCHEMAS)}")
+    name, family = algo.get("name"), algo.get("family")
+    named = algorithm_family(str(name)) if name is not None and (CONF_DIR / "algo" / f"{name}.yaml").is_file() else None
+    if family is None:
+        family = named or "ddpg"
+    if family not in ALGO_SCHEMAS or (named is not None and family != named):
+        allowed = repr(named) + f" (the family of conf/algo/{name}.yaml)" if named else f"one of {list(ALGO_SCHEMAS)}"
+        raise ConfigError(f"invalid run config:\n  algo.family={family!r}: allowed {allowed}")
     return ALGO_SCHEMAS[family]
 
 

@@ -1,0 +1,245 @@
+"""The SAC and PPO families on TorchRL's losses: end to end (presets, partial control, designs,
+resume), their refusals, and the wiring of each checked against what its loss must compute, so
+that a planted wiring bug fails here:
+
+- SAC: the critics' target is the agents' own reward plus the discounted soft value of the next
+  state (a wrong reward key, the critic fed the agents' part instead of the executed action, a
+  wrong discount fail); the target critics move by ``tau`` toward the online ones at every update
+  (no target update fails); the collector samples from the trained actor.
+- PPO: GAE equals a scalar reference of the advantages (a sign, a reward or done key, the lambda
+  fail); at a round's first minibatch the clipped objective is minus the mean advantage (the
+  stored log-probabilities are the collecting policy's: a stale collection policy, a wrong
+  log-prob key fail); the collector samples from the trained actor.
+"""
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from test_train import TINY, compose_run, rows
+from uavvlc.config import ConfigError
+from uavvlc.learn.algorithms import make_algorithm
+from uavvlc.learn.algorithms.ppo import ADVANTAGE, VALUE_TARGET
+from uavvlc.learn.config import CONF_DIR
+from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.designs.agent_done import AgentDone
+from uavvlc.learn.designs.env import make_env
+from uavvlc.learn.networks.probabilistic import ACTION_LOG_PROB, STATE_ACTION_VALUE, STATE_VALUE
+from uavvlc.learn.records import checkpoint
+from uavvlc.train import train
+
+# PPO within TINY's 8 frames: a round every 2 frames (4 scenarios x 10 decisions x 2 = 80 decisions)
+PPO_TINY = ["algo.rollout_frames=2", "algo.minibatch_size=40", "algo.epochs=2"]
+NEW = {"masac": [], "isac": [], "mappo": PPO_TINY, "ippo": PPO_TINY}
+
+
+def algorithm_for(*overrides, batch: int = 4):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        run = to_run_config(compose(config_name="config", overrides=[*TINY, *overrides]))
+    env = make_env(run, batch, seed=0)
+    return make_algorithm(run, env, anneal_frames=1), env, run
+
+
+def collected(algorithm, env, steps: int = 5):
+    """``[B, steps]`` transitions collected by the algorithm's collection policy, per-agent dones added."""
+    with torch.no_grad():
+        data = env.rollout(steps, policy=algorithm.collection_policy(), break_when_any_done=False)
+    return AgentDone.from_env(env)(data)
+
+
+@pytest.mark.parametrize("algo", list(NEW))
+def test_each_new_algorithm_trains_end_to_end_beside_the_references(tmp_path, algo):
+    summary = train(compose_run(f"algo={algo}", *NEW[algo]), tmp_path)
+    assert summary["updates"] > 0
+    for name in ("final_eval", "heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval"):
+        assert -3.0 < summary[name]["steady_reward"] < 1.0, name
+    header = (tmp_path / "metrics.csv").read_text().splitlines()[0].split(",")
+    losses = {"masac": "train/loss_qvalue", "isac": "train/loss_qvalue", "mappo": "train/loss_objective"}
+    assert losses.get(algo, "train/loss_critic") in header
+
+
+@pytest.mark.parametrize(
+    "algo,extra",
+    [
+        ("masac", ["control.allocation=heuristic", "train.n_step=3"]),
+        ("isac", ["control.motion=heuristic", "design.relative_features=true"]),
+        ("mappo", [*PPO_TINY, "control.allocation=heuristic", "design.waypoint=users"]),
+        ("ippo", [*PPO_TINY, "scenario=L1"]),
+    ],
+    ids=["masac-allocation-nstep", "isac-motion-relative", "mappo-allocation-waypoint", "ippo-L1"],
+)
+def test_the_new_algorithms_under_partial_control_and_designs(tmp_path, algo, extra):
+    summary = train(compose_run(f"algo={algo}", *extra), tmp_path)
+    assert summary["updates"] > 0 and summary["final_eval"] is not None
+
+
+@pytest.mark.parametrize("algo", ["masac", "mappo"])
+def test_a_resumed_run_ends_with_the_numbers_of_an_uninterrupted_one(tmp_path, algo):
+    extra = [f"algo={algo}", *NEW[algo], "train.checkpoint_every_frames=3"]
+    full = train(compose_run(*extra), tmp_path / "full")
+    train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)  # mid-rollout for mappo
+    last = tmp_path / "part" / "checkpoints" / "last.pt"
+    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
+    assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
+    assert resumed["final_eval"] == full["final_eval"]
+    loaded = [checkpoint.load(tmp_path / d / "checkpoints" / "final.pt")["loss"] for d in ("full", "resumed")]
+    assert all(torch.equal(loaded[0][key], loaded[1][key]) for key in loaded[0])
+
+
+@pytest.mark.parametrize(
+    "overrides,named",
+    [
+        (["algo=masac", "design.demonstrations=10", "design.bc_weight=1.0"], "design.bc_weight"),
+        (["algo=isac", "train.actor_saturation_penalty=0.1"], "train.actor_saturation_penalty"),
+        (["algo=mappo", "train.n_step=3"], "train.n_step"),
+        (["algo=ippo", "design.demonstrations=10"], "design.demonstrations"),
+        (["algo=mappo", "algo.rollout_frames=9"], "algo.rollout_frames"),
+        (["algo=masac", "algo.family=ppo"], "algo.family"),
+        (["algo=mappo", "algo.lmbda=1.5"], "algo.lmbda"),
+    ],
+)
+def test_what_a_family_does_not_do_is_refused_naming_the_key(tmp_path, overrides, named):
+    with pytest.raises(ConfigError, match=f"{named}=.*allowed"):
+        train(compose_run(*overrides), tmp_path)
+    assert not (tmp_path / "metrics.csv").exists()
+
+
+# -- SAC's wiring ----------------------------------------------------------------------------------
+def q_values(loss, batch) -> torch.Tensor:
+    """Every online critic's ``Q_k`` ``[K, n, F]`` on ``batch`` (its stored action, as executed)."""
+    values = []
+    for k in range(loss.num_qvalue_nets):
+        with loss.qvalue_network_params[k].to_module(loss.qvalue_network):
+            values.append(loss.qvalue_network(batch.clone()).get(STATE_ACTION_VALUE).squeeze(-1))
+    return torch.stack(values)
+
+
+@pytest.mark.parametrize("control", ["agents", "heuristic"], ids=["full", "heuristic-allocation"])
+def test_sac_regresses_each_critic_on_the_agents_own_reward(control):
+    """gamma = 0: every critic's target is ``r_f`` exactly, whatever the next state's sample."""
+    algorithm, env, _ = algorithm_for("algo=masac", "train.gamma=0", f"control.allocation={control}")
+    batch = collected(algorithm, env).reshape(-1)
+    expected = (q_values(algorithm.loss, batch) - batch.get(("next", "agents", "reward")).squeeze(-1)).pow(2)
+    out = algorithm.loss(batch.clone())
+    torch.testing.assert_close(out["loss_qvalue"], expected.sum(0).mean())
+    if control == "heuristic":  # the critic sees the executed action: the heuristic's part changes Q
+        moved = batch.clone()
+        moved.set(("agents", "heuristic_action"), -moved.get(("agents", "heuristic_action")))
+        assert not torch.allclose(q_values(algorithm.loss, moved), q_values(algorithm.loss, batch))
+
+
+def test_sac_bootstraps_from_the_next_state_discounted_unless_terminated():
+    """With gamma > 0 the target moves with the next state's value; a terminated transition
+    bootstraps nothing (the target is r_f)."""
+    algorithm, env, _ = algorithm_for("algo=isac", "train.gamma=0.9")
+    batch = collected(algorithm, env).reshape(-1)
+    terminated = batch.clone()
+    terminated.set(("next", "agents", "terminated"), torch.ones_like(batch.get(("next", "agents", "terminated"))))
+    terminated.set(("next", "agents", "done"), torch.ones_like(batch.get(("next", "agents", "done"))))
+    reward = batch.get(("next", "agents", "reward")).squeeze(-1)
+    expected = (q_values(algorithm.loss, batch) - reward).pow(2).sum(0).mean()
+    torch.testing.assert_close(algorithm.loss(terminated)["loss_qvalue"], expected)
+    torch.manual_seed(0)
+    live = algorithm.loss(batch.clone())["loss_qvalue"]
+    assert not torch.isclose(live, expected)
+
+
+def test_sac_moves_its_target_critics_by_tau_at_every_update():
+    algorithm, env, run = algorithm_for("algo=masac", "train.tau=0.25")
+    algorithm.extend(collected(algorithm, env))
+    loss = algorithm.loss
+    before = loss.target_qvalue_network_params.clone()
+    algorithm.update(1)
+    online, after = loss.qvalue_network_params, loss.target_qvalue_network_params
+    for key, value in after.items(True, True):
+        torch.testing.assert_close(value, 0.75 * before.get(key) + 0.25 * online.get(key).detach())
+    assert any(not torch.equal(after.get(k), before.get(k)) for k in before.keys(True, True))
+    assert algorithm.updates == 1
+
+
+@pytest.mark.parametrize("algo", ["masac", "mappo"])
+def test_the_collector_samples_from_the_trained_actor(algo):
+    """The collection policy, taken once (as the loop's collector takes it), follows the actor's
+    updates: after an update its distribution is the updated actor's."""
+    algorithm, env, _ = algorithm_for(f"algo={algo}", *NEW[algo])
+    policy = algorithm.collection_policy()
+    td = env.reset()
+    with torch.no_grad():
+        before = policy(td.clone()).get(("agents", "loc"))
+    algorithm.extend(collected(algorithm, env, steps=20))
+    algorithm.update(1 if algo == "masac" else algorithm.due_updates(None, 0))
+    with torch.no_grad():
+        collecting = policy(td.clone()).get(("agents", "loc"))
+        trained = algorithm.actor(td.clone()).get(("agents", "loc"))
+    assert not torch.equal(collecting, before)
+    torch.testing.assert_close(collecting, trained)
+
+
+# -- PPO's wiring ----------------------------------------------------------------------------------
+def reference_gae(reward, value, next_value, done, terminated, gamma, lmbda):
+    """Plain loops over ``[B, T, F]``: delta_t = r_t + gamma (1 - term_t) V(s_t+1) - V(s_t);
+    A_t = delta_t + gamma lmbda (1 - done_t) A_t+1."""
+    batch, steps, agents = reward.shape
+    advantage = torch.zeros(batch, steps, agents, dtype=torch.float64)
+    for b in range(batch):
+        for f in range(agents):
+            running = 0.0
+            for t in reversed(range(steps)):
+                delta = reward[b, t, f] + gamma * (1 - terminated[b, t, f]) * next_value[b, t, f] - value[b, t, f]
+                running = delta + gamma * lmbda * (1 - done[b, t, f]) * running
+                advantage[b, t, f] = running
+    return advantage
+
+
+def test_ppo_advantages_are_gae_of_the_agents_own_rewards():
+    algorithm, env, run = algorithm_for("algo=ippo", *PPO_TINY, "train.gamma=0.9", "algo.lmbda=0.8")
+    data = collected(algorithm, env, steps=12)
+    done = data.get(("next", "agents", "done")).clone()
+    done[:, 5] = True  # an episode's end inside the rollout
+    data.set(("next", "agents", "done"), done)
+    loss = algorithm.loss
+    with torch.no_grad():
+        loss.value_estimator(data, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+        critic = loss.critic_network
+        value = critic(data.clone()).get(STATE_VALUE).squeeze(-1).double()
+        next_value = critic(data.get("next").clone()).get(STATE_VALUE).squeeze(-1).double()
+    squeeze = [data.get(("next", "agents", k)).squeeze(-1).double() for k in ("reward", "done", "terminated")]
+    expected = reference_gae(squeeze[0], value, next_value, squeeze[1], squeeze[2], 0.9, 0.8)
+    torch.testing.assert_close(data.get(ADVANTAGE).squeeze(-1).double(), expected, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(data.get(VALUE_TARGET).squeeze(-1).double(), expected + value, rtol=1e-5, atol=1e-5)
+
+
+def test_ppo_objective_at_a_rounds_start_is_minus_the_mean_advantage():
+    """Collected by the policy being trained, every importance ratio is 1 before the first step."""
+    algorithm, env, _ = algorithm_for("algo=mappo", *PPO_TINY, "algo.entropy_coef=0")
+    data = collected(algorithm, env, steps=6)
+    loss = algorithm.loss
+    with torch.no_grad():
+        loss.value_estimator(data, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+    batch = data.reshape(-1)
+    out = loss(batch.clone())
+    torch.testing.assert_close(out["loss_objective"], -batch.get(ADVANTAGE).mean(), rtol=1e-5, atol=1e-6)
+    assert ACTION_LOG_PROB in batch.keys(True, True)
+
+
+def test_ppo_uses_each_rollout_once_and_collects_none_at_random():
+    algorithm, env, run = algorithm_for("algo=mappo", *PPO_TINY)
+    assert algorithm.random_decisions() == 0 and algorithm.on_policy
+    frame = collected(algorithm, env, steps=run.scenario.decisions_per_frame)
+    algorithm.extend(frame)
+    assert algorithm.due_updates(None, 0) is None  # half a rollout
+    algorithm.extend(frame)
+    due = algorithm.due_updates(None, 0)
+    assert due == 2 * 2  # epochs x (80 decisions / 40)
+    _, done = algorithm.update(due)
+    assert done == due == algorithm.updates and algorithm.rollout == []
+
+
+def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(tmp_path):
+    """``train.seeds=2`` of masac: two seed folders (as a batched run writes), seed 1's numbers its single run's."""
+    summary = train(compose_run("algo=masac", "seed=0", "train.seeds=2"), tmp_path / "seq")
+    assert summary["seeds"] == [0, 1] and len(summary["runs"]) == 2
+    assert (tmp_path / "seq" / "batch.json").is_file()
+    single = train(compose_run("algo=masac", "seed=1"), tmp_path / "single")
+    assert rows(tmp_path / "seq" / "seed1") == rows(tmp_path / "single")
+    assert summary["runs"][1]["final_eval"] == single["final_eval"]
