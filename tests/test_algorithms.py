@@ -243,3 +243,15 @@ def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(
     single = train(compose_run("algo=masac", "seed=1"), tmp_path / "single")
     assert rows(tmp_path / "seq" / "seed1") == rows(tmp_path / "single")
     assert summary["runs"][1]["final_eval"] == single["final_eval"]
+
+
+def test_sac_takes_the_heuristics_demonstrations_into_its_replay():
+    from uavvlc.learn.designs.demonstrations import Demonstrator
+
+    algorithm, env, run = algorithm_for("algo=isac", "design.demonstrations=40", "design.demonstration_noise=0")
+    algorithm.collect_demonstrations()
+    assert len(algorithm.buffer) == 40  # 4 scenarios x 10 decisions
+    first = algorithm.buffer.storage[:40].reshape(4, 10)[:, 0]  # each scenario's first decision
+    fresh = make_env(run, 4, seed=0)  # the same scenarios from their reset
+    expected = Demonstrator(fresh, algorithm.split, run.design).action(fresh.reset())
+    torch.testing.assert_close(first.get(("agents", "action")), expected.to(torch.float32))

@@ -20,8 +20,6 @@ from uavvlc.env.streams import BlockGenerator
 from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss, summarize, summarize_seeds
 from uavvlc.learn.algorithms.exploration import make_exploration
 from uavvlc.learn.algorithms.off_policy import OffPolicyAlgorithm
-from uavvlc.learn.designs import demonstrations as demos
-from uavvlc.learn.designs.nstep import NStepReturns
 from uavvlc.learn.networks.ddpg import make_actor
 from uavvlc.learn.networks.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
 from uavvlc.learn.records import checkpoint
@@ -95,15 +93,10 @@ class DdpgFamily(OffPolicyAlgorithm):
 
     # -- the data and the updates ----------------------------------------------------------------
     def collect_demonstrations(self) -> None:
-        """The heuristic's demonstrations into the replay (noisy) and their own buffer (clean)."""
-        design, hp = self.run.design, self.hp
-        if not design.demonstrations:
-            return
-        demonstrator = demos.Demonstrator(self.env, self.split, design)
-        data = demos.collect(self.env, demonstrator, design.demonstrations, design.demonstration_noise)
-        stored = data if hp.n_step == 1 else NStepReturns(hp.n_step, hp.gamma)(data)  # their own windows
-        self.buffer.extend(stored.select(*self.in_keys).reshape(-1))
-        if self.demonstrations is not None:
+        """The heuristic's demonstrations into the replay (noisy) and, for the behaviour-cloning
+        term, their clean actions into a buffer of their own."""
+        data = super().collect_demonstrations()
+        if data is not None and self.demonstrations is not None:
             keys = self.loss.tensor_keys
             self.demonstrations.extend(data.select(keys.observation, keys.demonstration_action).reshape(-1))
 

@@ -9,6 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from uavvlc.learn.algorithms.base import Algorithm
+from uavvlc.learn.designs import demonstrations as demos
 from uavvlc.learn.designs.nstep import NStepReturns
 from uavvlc.learn.records import checkpoint
 
@@ -47,6 +48,18 @@ class OffPolicyAlgorithm(Algorithm):
             return
         for buffer, part in zip(self.buffers, stored.chunk(self.seeds), strict=True):
             buffer.extend(part.select(*self.in_keys).reshape(-1))
+
+    def collect_demonstrations(self) -> TensorDictBase | None:
+        """``design.demonstrations`` decisions of the heuristic (SPEC 8b), executed with Gaussian
+        noise, into the replay (their own n-step windows); returns them (None: none asked for)."""
+        design, hp = self.run.design, self.hp
+        if not design.demonstrations:
+            return None
+        demonstrator = demos.Demonstrator(self.env, self.split, design)
+        data = demos.collect(self.env, demonstrator, design.demonstrations, design.demonstration_noise)
+        stored = data if hp.n_step == 1 else NStepReturns(hp.n_step, hp.gamma)(data)
+        self.buffer.extend(stored.select(*self.in_keys).reshape(-1))
+        return data
 
     def due_updates(self, progress, decisions_per_frame: int) -> int | None:
         """The updates this frame owes (None before the random decisions and a batch's worth are
