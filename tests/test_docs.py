@@ -29,3 +29,43 @@ def test_every_module_and_top_level_entry_is_listed():
             assert relative in rows or folder in rows, relative
     for entry in ("conf/", "tests/", "scripts/", "docs/", ".ci/", "pyproject.toml"):
         assert entry in rows, entry
+
+
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor of a markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def anchors(path: Path) -> set[str]:
+    return {slug(m.group(1)) for m in re.finditer(r"^#+ (.+)$", path.read_text(), flags=re.M)}
+
+
+def pages() -> list[Path]:
+    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def test_every_relative_link_of_the_readme_and_docs_resolves_in_the_clone():
+    broken = []
+    for page in pages():
+        for target in LINK.findall(page.read_text()):
+            if re.match(r"[a-z]+:", target) or target.startswith("#"):
+                continue
+            file, _, anchor = target.partition("#")
+            path = (page.parent / file).resolve()
+            if not path.exists() or ROOT not in path.parents:
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+            elif anchor and path.suffix == ".md" and anchor not in anchors(path):
+                broken.append(f"{page.relative_to(ROOT)}: {target} (no such heading)")
+    assert not broken, broken
+
+
+def test_the_readme_is_a_front_door():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 150
+    assert "<!-- ci:main-command -->" in text and "<!-- ci:test-command -->" in text
+    for page in pages():  # a user's clone has no folder beside the project
+        assert "../shared" not in page.read_text() and "SPEC.md" not in page.read_text(), page

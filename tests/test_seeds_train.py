@@ -116,11 +116,10 @@ def test_a_batch_starts_each_seed_where_its_single_run_starts(tmp_path):
     from uavvlc.learn.config.compose import to_run_config
     from uavvlc.learn.networks.seed_state import seed_loss_state
     from uavvlc.learn.run.experiment import Experiment
-    from uavvlc.learn.seeds.batch import SeedBatch
     from uavvlc.learn.seeds.folders import seed_runs
 
     runs = seed_runs(to_run_config(compose_run("seed=3", "train.seeds=2")))
-    batch = SeedBatch(runs, [tmp_path / "batch" / f"seed{run.seed}" for run in runs])
+    batch = Experiment.of_seeds(runs, [tmp_path / "batch" / f"seed{run.seed}" for run in runs])
     for k, run in enumerate(runs):
         single = Experiment(run, tmp_path / f"single{run.seed}")
         assert torch.equal(batch.algorithm.streams.generators[k].get_state(), torch.get_rng_state())

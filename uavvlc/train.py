@@ -33,7 +33,6 @@ from uavvlc.learn.records.run_folder import (
 from uavvlc.learn.records.summary import summary_line
 from uavvlc.learn.run.experiment import Experiment
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
-from uavvlc.learn.seeds.batch import SeedBatch
 from uavvlc.learn.seeds.folders import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
 from uavvlc.learn.seeds.sequence import SeedSequence
 
@@ -74,7 +73,7 @@ def train(
             raise
         backup_run_files(hydra_dir)  # the run starts: its own copy, for a failed attempt to put back
         out.mkdir(parents=True, exist_ok=True)
-        if isinstance(experiment, SeedBatch | SeedSequence):  # every seed's run folder, each a single run's
+        if len(experiment.members) > 1:  # every seed's run folder, each a single run's
             write_seed_folders(out, experiment.members)
         else:  # the resolved config, also outside Hydra (whole or not at all: the report reads it)
             write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(OmegaConf.structured(experiment.run)))
@@ -106,7 +105,7 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
     return experiment
 
 
-def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> SeedBatch | SeedSequence:
+def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> Experiment | SeedSequence:
     """A run of several seeds (``train.seeds > 1``), checked (its seed folders too) before anything
     is written: batched, or its seeds one after another where it is not batched (``not_batched``)."""
     check_logger_available(run.logger.backend)
@@ -115,7 +114,7 @@ def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, sign
     folders = seed_folders(out, runs)
     files = read_run_files(hydra_dir)
     own_files = [seed_run_files(files, single.seed) for single in runs]
-    kind = SeedSequence if not_batched(run) else SeedBatch
+    kind = SeedSequence if not_batched(run) else Experiment.of_seeds
     return kind(runs, folders, stop_after_frames=stop_after_frames, run_files=own_files, signals=signals)
 
 

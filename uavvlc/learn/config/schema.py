@@ -80,7 +80,7 @@ class TrainConfig:
     # the same numbers; not started where the run's threads and the worker's outnumber the cores
     evaluation_worker: bool = True
     # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
-    # batch and their networks stacked (uavvlc/learn/seeds/batch.py); one run folder per seed
+    # batch and their networks stacked (Experiment.of_seeds, uavvlc/learn/run/experiment.py); one run folder per seed
     seeds: int = 1
 
 

@@ -77,3 +77,22 @@ def summary_line(summary: dict) -> str:
         + f"; whole-episode evaluation on {final['scenarios']} held-out scenarios, steady state / episode mean: "
         + ", ".join(parts)
     )
+
+
+def batch_summary(summaries: list[dict], seeds: list[int]) -> dict:
+    """The batch's result: its ``seeds``, every seed's summary (``runs``) and the mean over the seeds
+    of their final evaluations (``final_eval``, None unless every seed has one), how the batch ended
+    (the seeds' own)."""
+    finals = [summary["final_eval"] for summary in summaries]
+    mean = None
+    if all(finals):
+        keys = [key for key in finals[0] if all(isinstance(f.get(key), int | float) for f in finals)]
+        mean = {key: sum(f[key] for f in finals) / len(finals) for key in keys}
+    first = summaries[0]
+    return {
+        "seeds": list(seeds),
+        "runs": summaries,
+        "final_eval": mean,
+        "stopped_by": first["stopped_by"],
+        "error": first["error"],
+    }

@@ -5,6 +5,14 @@ update, log the frame's row, evaluate every ``eval_every_frames``, checkpoint, a
 signal; at the end, the whole-episode evaluation of the learned policy and of the references
 ([D14]) and ``summary.json``. The parts are built by small ``_setup_*`` methods (as BenchMARL's
 ``Experiment``); :meth:`state_dict` is the checkpoint and :meth:`load_state_dict` the resume.
+
+Seeds (``train.seeds = S``, :meth:`Experiment.of_seeds`) are a dimension of the one loop, not a
+second one: the run's :attr:`members` are its seeds (one for a single run), each with its single
+run's config, folder, metric table and checkpoints; the env holds ``S`` blocks of scenarios
+(seed k's from seed k's stream, :class:`~uavvlc.env.streams.BlockGenerator`), the algorithm
+stacks the seeds in its networks and keeps a replay per seed, and every row, evaluation,
+checkpoint and summary is written per member. Seed k's checkpoint is exactly a single run's
+(resumable as one); a single run is a run of one member, bit for bit what it was before seeds.
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ from uavvlc.learn.algorithms import NonFiniteLoss, make_algorithm
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
-from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate
+from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate, evaluate_seeds
 from uavvlc.learn.evaluation.references import reference_evaluations
 from uavvlc.learn.evaluation.worker import (
     EvaluationWorker,
@@ -39,7 +47,7 @@ from uavvlc.learn.records import checkpoint
 from uavvlc.learn.records.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.records.metrics import CsvTable, env_metrics
 from uavvlc.learn.records.run_folder import write_text_atomic
-from uavvlc.learn.records.summary import run_summary
+from uavvlc.learn.records.summary import batch_summary, run_summary
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.run.torchrl_adapter import collector_carrier, restore_collector_carrier
 
@@ -52,6 +60,17 @@ class Progress:
     decisions: int = 0
     updates: int = 0
     owed_updates: float = 0.0  # fractional updates carried to the next frame
+
+
+@dataclass
+class SeedRun:
+    """One member of a run (one seed): its single run's config, run folder, metric table and Hydra files."""
+
+    run: RunConfig
+    out: Path
+    table: CsvTable | None
+    run_files: dict
+    last_verified: Path | None = None  # its newest checkpoint whose weights were finite
 
 
 @dataclass
@@ -75,8 +94,6 @@ class Experiment:
     """Env, algorithm (networks, loss, exploration, buffer: :mod:`uavvlc.learn.algorithms`),
     collector and logging of one run."""
 
-    seeds = 1  # runs stepped in one batch (uavvlc.learn.seeds.batch.SeedBatch: train.seeds)
-
     def __init__(
         self,
         run: RunConfig,
@@ -84,15 +101,39 @@ class Experiment:
         stop_after_frames: int | None = None,
         run_files: dict[str, str] | None = None,
         signals: StopSignals | None = None,
+        members: list[SeedRun] | None = None,
     ):
         self.run, self.out = run, Path(output_dir)
-        self.run_files = dict(run_files or {})  # the run's Hydra metadata (.hydra/*), kept in checkpoints
+        # the run's seeds; a single run's Hydra metadata (.hydra/*) is kept in its checkpoints
+        self.members = members or [SeedRun(run, self.out, CsvTable(self.out / "metrics.csv"), dict(run_files or {}))]
+        self.seeds = len(self.members)
         self._setup_schedule(stop_after_frames)
         torch.manual_seed(run.seed)
         self._setup_task()
         self._setup_algorithm()
-        self.table = CsvTable(self.out / "metrics.csv")
         self._setup_run_state(signals)
+
+    @classmethod
+    def of_seeds(
+        cls, runs: list[RunConfig], outs: list[Path], stop_after_frames=None, run_files=None, signals=None
+    ) -> Experiment:
+        """``S`` single runs (``runs``: alike but for their seeds, ``seed .. seed + S - 1``) trained as
+        one batch, seed k into ``outs[k]``; the batch's folder is their parent (Hydra's run folder)."""
+        files = run_files or [{} for _ in runs]
+        members = [
+            SeedRun(run, Path(out), CsvTable(Path(out) / "metrics.csv"), dict(own))
+            for run, out, own in zip(runs, outs, files, strict=True)
+        ]
+        return cls(runs[0], Path(outs[0]).parent, stop_after_frames, signals=signals, members=members)
+
+    @property
+    def table(self) -> CsvTable:
+        """A single run's metric table (its one member's)."""
+        return self.members[0].table
+
+    @property
+    def run_files(self) -> dict:
+        return self.members[0].run_files
 
     # -- setup ---------------------------------------------------------------------------------
     def _setup_schedule(self, stop_after_frames: int | None) -> None:
@@ -112,24 +153,28 @@ class Experiment:
         self.update_time = 0.0
         self.start: float | None = None  # when the training loop started (perf_counter)
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
-        self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite
+        self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite (seed 0's)
         self.evaluation_worker: EvaluationWorker | None = None  # while fit() runs, with train.evaluation_worker
         self.held: list[HeldRows] = []  # rows not yet written, their evaluations in the worker
         self.dashboard = self.bar = None  # while the loop runs
         self.snapshot_actor = None  # a copy of the actor, for a held evaluation computed here
 
     def _setup_task(self) -> None:
-        run, hp = self.run, self.run.train
+        """The envs: training's (seed k's block from seed k's stream), and every seed's policy on the
+        same held-out scenarios (``S`` blocks, each from ``eval_seed``); the references' once."""
+        run, hp, seeds = self.run, self.run.train, self.seeds
         # under partial control [D15] each env is wrapped by HeuristicControl (the agents' part only)
         self.split = control_split(run.control, run.scenario)
-        self.env = make_env(run, hp.num_envs, seed=run.seed)
-        self.eval_env = make_env(run, hp.eval_envs, seed=hp.eval_seed)
-        self.final_env = make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
-        self.reference_env = self.final_env  # the references' scenarios: the final evaluation's
+        held_out = hp.eval_seed if seeds == 1 else [hp.eval_seed] * seeds
+        self.env = make_env(run, seeds * hp.num_envs, seed=run.seed if seeds == 1 else self.seed_values)
+        self.eval_env = make_env(run, seeds * hp.eval_envs, seed=held_out)
+        self.final_env = make_env(run, seeds * hp.final_eval_envs, seed=held_out)
+        # the references' scenarios: the final evaluation's (one block)
+        self.reference_env = self.final_env if seeds == 1 else make_env(run, hp.final_eval_envs, seed=hp.eval_seed)
 
     @property
     def seed_values(self) -> list[int]:
-        return [self.run.seed]
+        return [member.run.seed for member in self.members]
 
     def _setup_algorithm(self) -> None:
         """The run's algorithm: its networks, loss, optimizers, exploration and buffers (a batched
@@ -153,29 +198,44 @@ class Experiment:
 
     # -- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> dict:
+        """A single run's checkpoint (a batched run's: :meth:`seed_state_dict` of each seed)."""
+        return self.seed_state_dict(0)
+
+    def seed_state_dict(self, k: int) -> dict:
+        """Seed k's checkpoint, exactly a single run's (``train.seeds=1`` in its config)."""
+        member, single, size = self.members[k], self.seeds == 1, self.run.train.num_envs
+        carrier = collector_carrier(self.collector)
         return {
-            **self.algorithm.state_dict(),
+            **(self.algorithm.state_dict() if single else self.algorithm.seed_state_dict(k)),
             "progress": asdict(self.progress),
-            "rows": self.table.rows,
-            "held_rows": [held.state_dict() for held in self.held],
-            "carrier": collector_carrier(self.collector).to_dict(),
-            "env_rng": self.env.rng.get_state(),
-            "torch_rng": torch.get_rng_state(),
-            "config": OmegaConf.to_container(OmegaConf.structured(self.run)),
-            "run_files": self.run_files,
+            "rows": member.table.rows,
+            "held_rows": [self._seed_held_rows(held, k) for held in self.held],
+            "carrier": (carrier if single else carrier[k * size : (k + 1) * size]).to_dict(),
+            "env_rng": (self.env.rng if single else self.env.rng.generators[k]).get_state(),
+            "torch_rng": torch.get_rng_state() if single else self.algorithm.streams.generators[k].get_state(),
+            "config": OmegaConf.to_container(OmegaConf.structured(member.run)),
+            "run_files": member.run_files,
         }
+
+    def _seed_held_rows(self, held: HeldRows, k: int) -> dict:
+        """Seed k's part of ``held``, as a single run holds it (its row, its actor's weights)."""
+        state = held.actor_state
+        own = state if state is None or self.seeds == 1 else self.algorithm.seed_actor_state(state, k)
+        return HeldRows(held.frame, [held.rows[k]], own).state_dict()
 
     def load_state_dict(self, state: dict) -> None:
         """Continue exactly where ``state`` was taken (call before :meth:`fit`); a checkpoint that
         lacks a part or does not fit this run raises :class:`~uavvlc.learn.records.checkpoint.CheckpointError`
-        here, before anything is written."""
+        here, before anything is written. A batched run is resumed seed by seed, each as a single run."""
+        if self.seeds > 1:
+            raise checkpoint.CheckpointError("a batched run is resumed seed by seed: resume one seed's checkpoint")
         needed = [key for key in (*self.algorithm.required_keys(), *CHECKPOINT_KEYS) if key not in state]
         if needed:
             raise checkpoint.CheckpointError(f"not a whole uavvlc checkpoint: it has no {', '.join(needed)}")
         try:
             self.algorithm.load_state_dict(state)
             self.progress = Progress(**state["progress"])
-            self.table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
+            self.members[0].table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
             self.held = [HeldRows(**held) for held in state.get("held_rows", [])]  # finished in fit
             TensorDict(state["carrier"], batch_size=self.env.batch_size)  # read by fit: checked now
         except (RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError) as err:
@@ -184,15 +244,19 @@ class Experiment:
                 f"{checkpoint.one_line(err)}"
             ) from None
         files = state.get("run_files")
-        self.run_files = dict(files) if isinstance(files, dict) and files else self.run_files
+        if isinstance(files, dict) and files:
+            self.members[0].run_files = dict(files)
         self.resume_state = state
 
     def save(self, name: str) -> Path:
-        """Write a checkpoint, after checking its weights are finite (a poisoned one is never written)."""
+        """Write every seed's checkpoint ``name`` in its run folder, after checking the weights are
+        finite (a poisoned one is never written); returns where a single run has it in the run's
+        folder (a batched run's: the name each seed's has in its own)."""
         self._check_weights("before writing a checkpoint")
-        path = checkpoint.save_atomic(self.state_dict(), self.out / "checkpoints" / name)
-        self.last_verified = path
-        return path
+        for k, member in enumerate(self.members):
+            member.last_verified = checkpoint.save_atomic(self.seed_state_dict(k), member.out / "checkpoints" / name)
+        self.last_verified = self.members[0].last_verified
+        return self.out / "checkpoints" / name
 
     def _check_weights(self, when: str) -> None:
         bad = non_finite(self.algorithm.named_weights())
@@ -202,13 +266,17 @@ class Experiment:
         raise NonFiniteWeights(f"non-finite weights {when} (after update {self.algorithm.updates}): {bad[:5]}; {kept}")
 
     def _keep_last_good(self) -> str:
-        """``last_good.pt`` from the newest checkpoint whose weights were finite (if any)."""
-        target = self.out / "checkpoints" / "last_good.pt"
-        if self.last_verified is None or not self.last_verified.is_file():
-            return "no checkpoint with finite weights was written before"
-        if self.last_verified != target:
-            shutil.copyfile(self.last_verified, target)
-        return f"the last state with finite weights is in {target}"
+        """Every seed's ``last_good.pt`` from its newest checkpoint whose weights were finite (if any)."""
+        notes = []
+        for member in self.members:
+            target = member.out / "checkpoints" / "last_good.pt"
+            if member.last_verified is None or not member.last_verified.is_file():
+                notes.append("no checkpoint with finite weights was written before")
+                continue
+            if member.last_verified != target:
+                shutil.copyfile(member.last_verified, target)
+            notes.append(f"the last state with finite weights is in {target}")
+        return "; ".join(dict.fromkeys(notes))
 
     # -- the loop ------------------------------------------------------------------------------
     def fit(self) -> dict:
@@ -227,14 +295,14 @@ class Experiment:
                 evaluations = self._final_evaluations(final)
             except (NonFiniteLoss, NonFiniteWeights) as err:
                 good = self.out / "checkpoints" / "last_good.pt"
-                self._write_summary({}, good if good.is_file() else None, error=str(err))
+                self._write_summary([], good if good.is_file() else None, error=str(err))
                 raise
             except SystemExit:  # the second signal: out at once, the summary saying so
                 if self.signals.second is None:
                     raise
                 self.stopped_by = f"{self.signals.received}, then {self.signals.second}"
                 print(f"\n{self.stopped_by}: exited at once; the last checkpoint written: {self.last_verified}")
-                self._write_summary({}, self.last_verified)
+                self._write_summary([], self.last_verified)
                 raise
         return self._write_summary(evaluations, final)
 
@@ -288,14 +356,20 @@ class Experiment:
             self.bar.close()
             self.dashboard = self.bar = None
 
-    def _write_summary(self, evaluations: dict, final: Path | None, error: str | None = None) -> dict:
+    def _write_summary(self, evaluations: list[dict], final: Path | None, error: str | None = None) -> dict:
+        """Every seed's ``summary.json`` (whole or not at all); returns a single run's, or the batch's
+        (each seed's, and their mean final evaluation)."""
         self._write_held_rows(wait=True)  # rows still held (an error between checkpoints)
         elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
         timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
-        summary = run_summary(self.table.rows, evaluations, final, timing, self.stopped_by, error)
-        self.out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.out / "summary.json", json.dumps(summary, indent=2))  # whole or not at all
-        return summary
+        summaries = []
+        for k, member in enumerate(self.members):
+            own = evaluations[k] if evaluations else {}
+            summary = run_summary(member.table.rows, own, own_checkpoint(member, final), timing, self.stopped_by, error)
+            member.out.mkdir(parents=True, exist_ok=True)
+            write_text_atomic(member.out / "summary.json", json.dumps(summary, indent=2))
+            summaries.append(summary)
+        return summaries[0] if self.seeds == 1 else batch_summary(summaries, self.seed_values)
 
     def _resume_streams(self) -> None:
         """After a resume: the metric rows, the collector's carried step and the random streams."""
@@ -355,7 +429,7 @@ class Experiment:
     # -- rows and periodic evaluations ------------------------------------------------------------
     def _tables(self) -> list[CsvTable]:
         """The metric tables, one per seed."""
-        return [self.table]
+        return [member.table for member in self.members]
 
     def _log(self, rows: list[dict]) -> None:
         """A frame's rows (one per seed): their episode means, their periodic evaluation (here, or
@@ -438,6 +512,13 @@ class Experiment:
         if not self._stops():
             return False
         path = self.save("last.pt")
+        if self.seeds > 1:
+            resume = "\"resume='<seed folder>/checkpoints/last.pt'\" \"hydra.run.dir='<seed folder>'\""
+            print(
+                f"\n{self.stopped_by} received: every seed's checkpoint written to <seed folder>/checkpoints/"
+                f"last.pt under {self.out}; continue a seed as a single run with python -m uavvlc.train {resume}"
+            )
+            return True
         print(
             f"\n{self.stopped_by} received: checkpoint written to {path}; continue it with "
             f"python -m uavvlc.train \"resume='{path}'\" (the run's config comes from the checkpoint; "
@@ -445,25 +526,41 @@ class Experiment:
         )
         return True
 
-    def _final_evaluations(self, final: Path) -> dict:
-        """[D14] on ``final_eval_envs`` held-out scenarios: the learned policy and the references
-        (heuristic, ceiling [D17], random on the agents' part). A signal stops it at its next
-        step: no evaluation then (``final_eval`` null), the training and ``final.pt`` are whole."""
+    def _final_evaluations(self, final: Path) -> list[dict]:
+        """[D14] on ``final_eval_envs`` held-out scenarios, per seed: the learned policy beside the
+        references (heuristic, ceiling [D17], random on the agents' part; the same for every seed:
+        once). A signal stops it at its next step: no evaluation then (``final_eval`` null), the
+        training and ``final.pt`` are whole."""
         if self.stopped_by:
-            return {}
-        env, seed = self.final_env, self.run.train.eval_seed
+            return []
+        env, seed, actor = self.final_env, self.run.train.eval_seed, self.algorithm.actor
 
         def should_stop() -> bool:
             return self.signals.stop_requested
 
         try:
-            learned = evaluate(self.algorithm.actor, env, seed, should_stop)
-            return {"final": learned} | self._reference_evaluations(should_stop)
+            if self.seeds == 1:
+                learned = [evaluate(actor, env, seed, should_stop)]
+            else:
+                learned = evaluate_seeds(actor, env, seed, self.seeds, should_stop)
+            references = self._reference_evaluations(should_stop)
+            return [{"final": result} | references for result in learned]
         except EvaluationStopped:
             self.stopped_by = self.signals.received
+        if self.seeds > 1:
+            print(f"\n{self.stopped_by} received during the final evaluation: every seed's final.pt is whole")
+            return []
         print(
             f"\n{self.stopped_by} received during the final evaluation: training is complete and {final} "
             f'is whole; evaluate it with python -m uavvlc.evaluate "policy=checkpoint:{final}", or redo '
             f"the final evaluation with python -m uavvlc.train \"resume='{final}'\" \"hydra.run.dir='{self.out}'\""
         )
-        return {}
+        return []
+
+
+def own_checkpoint(member: SeedRun, final: Path | None) -> Path | None:
+    """The seed's checkpoint of the one named ``final``; after non-finite numbers (None) its last good one."""
+    if final is not None:
+        return member.out / "checkpoints" / final.name
+    good = member.out / "checkpoints" / "last_good.pt"
+    return good if good.is_file() else None

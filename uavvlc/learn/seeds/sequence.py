@@ -13,8 +13,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from uavvlc.learn.config import RunConfig
-from uavvlc.learn.run.experiment import Experiment
-from uavvlc.learn.seeds.batch import SeedRun, batch_summary
+from uavvlc.learn.records.summary import batch_summary
+from uavvlc.learn.run.experiment import Experiment, SeedRun
 
 
 class SeedSequence:
