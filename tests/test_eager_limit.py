@@ -13,7 +13,9 @@ from helpers import make_env
 from helpers import transitions as rollout_transitions
 from uavvlc.bench.limit import EagerLimit, storage_from
 from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
-from uavvlc.learn.config import ALGORITHMS, DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.config import DdpgConfig, TrainConfig, family_algorithms, load_group_option
+
+PAPER_ALGORITHMS = family_algorithms("ddpg")  # the eager limit is the paper's family's update
 
 HP = TrainConfig(actor_hidden=[16, 8], local_critic_hidden=[16], global_critic_hidden=[16, 8], batch_size=16)
 
@@ -24,7 +26,7 @@ def transitions(loss, env, steps=8):
     return data.select(*loss.in_keys)
 
 
-@pytest.mark.parametrize("name", ALGORITHMS)
+@pytest.mark.parametrize("name", PAPER_ALGORITHMS)
 def test_limit_matches_the_project_update(name):
     algo = load_group_option("algo", name, DdpgConfig)
     env = make_env(8, num_uavs=3, num_users=4)

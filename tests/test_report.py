@@ -290,12 +290,16 @@ def test_algorithms_claim_needs_every_baseline(tmp_path):
             )
     variants = read_sweep(tmp_path).variants["algorithms"]
     labels = [v.label for v in variants]
-    assert labels[-1] == "algo=ddpg (listed in SPEC 10, not in this sweep)"
-    claim, team = claims_for(report.EXPERIMENTS["algorithms"], variants)
+    missing = ["modified_team", "ddpg", "masac", "isac", "mappo", "ippo"]
+    assert [label for label in labels if "not in this sweep" in label] == [
+        f"algo={name} (listed in the experiment, not in this sweep)" for name in missing
+    ]
+    claim, team, families = claims_for(report.EXPERIMENTS["algorithms"], variants)
     assert claim.verdict == "inconclusive"  # two reproduced, ddpg missing
     assert sum("**reproduced**" in line.split("; episode-mean eval")[0] for line in claim.lines) == 2
     assert "no ok runs of ddpg" in claim.lines[-1]
     assert team.verdict == "inconclusive" and "no ok runs of modified_team" in team.lines[0]
+    assert families.verdict == "inconclusive" and "no ok runs of masac" in families.lines[0]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -338,8 +342,8 @@ def test_alpha_sweep_report_marks_failed_and_missing(tmp_path):
     missing = [
         "scenario.alpha=1",
         "scenario.alpha=0.8 (in multirun.yaml, no job folder)",
-        "scenario.alpha=0.2 (listed in SPEC 10, not in this sweep)",
-        "scenario.alpha=0.6 (listed in SPEC 10, not in this sweep)",
+        "scenario.alpha=0.2 (listed in the experiment, not in this sweep)",
+        "scenario.alpha=0.6 (listed in the experiment, not in this sweep)",
     ]
     for table in ("Training final window", "Steady-state eval", "Episode-mean eval"):
         rows = table_rows(md, "alpha_sweep", table)

@@ -24,9 +24,10 @@ from uavvlc.bench.timing import ratio, time_calls
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
-from uavvlc.learn.config import ALGORITHMS, DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.config import DdpgConfig, TrainConfig, family_algorithms, load_group_option
 from uavvlc.learn.designs.agent_done import AgentDone
 
+PAPER_ALGORITHMS = family_algorithms("ddpg")  # the eager limit is the paper's family's update
 NETWORK_KEYS = ("actor_hidden", "local_critic_hidden", "global_critic_hidden")
 # a wider size between the presets; the presets' own sizes come from conf/train/
 WIDE = {"actor_hidden": [256, 256], "local_critic_hidden": [256, 256], "global_critic_hidden": [256, 256]}
@@ -127,7 +128,7 @@ def bench_train(args: argparse.Namespace) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
+    parser.add_argument("--algos", nargs="+", default=list(PAPER_ALGORITHMS), choices=PAPER_ALGORITHMS)
     parser.add_argument("--sizes", nargs="+", default=["quick", "2x256", "paper"], choices=["quick", "2x256", "paper"])
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--seconds", type=float, default=8.0, help="time per implementation and row")

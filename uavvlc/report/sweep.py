@@ -530,7 +530,8 @@ def read_sweep(root: Path) -> Sweep:
                 if canon(value) not in present and len(exp.factors) == 1:
                     item = (exp.override_keys[0] if factor == "algo.name" else factor, canon(value))
                     key = tuple(sorted((*common, item)))
-                    variants.append(Variant(key, name, origin="listed in SPEC 10, not in this sweep", common=common))
+                    origin = "listed in the experiment, not in this sweep"
+                    variants.append(Variant(key, name, origin=origin, common=common))
                     variants[-1].factor_values[factor] = value
         variants.sort(key=lambda v: _sort_key(exp, v))
     return Sweep(root, jobs, plan, by_experiment, unidentified)

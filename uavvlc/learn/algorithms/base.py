@@ -25,6 +25,7 @@ is refused at start (``uavvlc.learn.config.checks.not_batched``).
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import torch
@@ -125,7 +126,6 @@ class Algorithm:
 def check_finite(total: torch.Tensor, terms, names: list) -> None:
     """Raise :class:`NonFiniteLoss` naming the non-finite loss (and its seed, ``names[k]``, in a
     batched run); one sync of ``total`` on the common path."""
-    import math
 
     if math.isfinite((total if total.dim() == 0 else total.sum()).item()):
         return

@@ -18,7 +18,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
-from uavvlc.learn.algorithms.base import Algorithm, check_finite
+from uavvlc.learn.algorithms.base import Algorithm
+from uavvlc.learn.algorithms.summed_update import SummedLossUpdater
 from uavvlc.learn.networks.ddpg import ACTION
 from uavvlc.learn.networks.probabilistic import ACTION_LOG_PROB, STATE_VALUE, make_probabilistic_actor, make_v_critic
 
@@ -40,10 +41,8 @@ class PpoFamily(Algorithm):
             {"params": list(self.loss.actor_network_params.values(True, True)), "lr": self.hp.lr_actor},
             {"params": list(self.loss.critic_network_params.values(True, True)), "lr": self.hp.lr_critic},
         ]
-        self.parameters = [p for group in groups for p in group["params"]]
-        self.optimizer = torch.optim.Adam(groups, fused=torch.device(env.device).type in ("cpu", "cuda"))
+        self.updater = SummedLossUpdater(groups, self.algo.max_grad_norm, env.device, [run.seed])
         self.rollout: list[TensorDictBase] = []  # this round's frames [B, K] each, in time order
-        self._updates = 0
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
@@ -123,29 +122,21 @@ class PpoFamily(Algorithm):
     def step(self, batch: TensorDictBase) -> TensorDictBase:
         """One update on a minibatch; the loss's outputs (detached)."""
         out = self.loss(batch)
-        total = sum(out[key] for key in LOSSES if key in out.keys())
-        check_finite(total, out, [self.run.seed])
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        torch.nn.utils.clip_grad_norm_(self.parameters, self.algo.max_grad_norm)
-        self.optimizer.step()
-        self._updates += 1
+        self.updater.step(sum(out[key] for key in LOSSES if key in out.keys()), out)
         return out.detach()
 
     @property
     def updates(self) -> int:
-        return self._updates
+        return self.updater.updates
 
     # -- checkpoints -----------------------------------------------------------------------------
     def state_dict(self) -> dict:
         rollout = None if not self.rollout else torch.cat(self.rollout, dim=1).to_dict()
-        updater = {"optimizer": self.optimizer.state_dict(), "updates": self._updates}
-        return {"loss": self.loss.state_dict(), "updater": updater, "rollout": rollout}
+        return {"loss": self.loss.state_dict(), "updater": self.updater.state_dict(), "rollout": rollout}
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.optimizer.load_state_dict(state["updater"]["optimizer"])
-        self._updates = int(state["updater"]["updates"])
+        self.updater.load_state_dict(state["updater"])
         rollout, frames = state["rollout"], self.run.scenario.decisions_per_frame
         self.rollout = []
         if rollout is not None:

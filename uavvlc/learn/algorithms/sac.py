@@ -14,12 +14,11 @@ updates and the n-step windows of :mod:`.off_policy`; it collects with the polic
 
 from __future__ import annotations
 
-import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
 
-from uavvlc.learn.algorithms.base import check_finite
 from uavvlc.learn.algorithms.off_policy import OffPolicyAlgorithm
+from uavvlc.learn.algorithms.summed_update import SummedLossUpdater
 from uavvlc.learn.designs.control import HEURISTIC_ACTION
 from uavvlc.learn.designs.nstep import AGENT_STEPS
 from uavvlc.learn.networks.ddpg import ACTION, OBS
@@ -33,18 +32,15 @@ class SacFamily(OffPolicyAlgorithm):
 
     def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
         super().__init__(run, env, anneal_frames, seeds)
-        self.loss = self._make_loss()
-        params = self.loss
+        self.loss = loss = self._make_loss()
         groups = [
-            {"params": list(params.actor_network_params.values(True, True)), "lr": self.hp.lr_actor},
-            {"params": list(params.qvalue_network_params.values(True, True)), "lr": self.hp.lr_critic},
+            {"params": list(loss.actor_network_params.values(True, True)), "lr": self.hp.lr_actor},
+            {"params": list(loss.qvalue_network_params.values(True, True)), "lr": self.hp.lr_critic},
         ]
         if not self.algo.fixed_alpha:
-            groups.append({"params": [params.log_alpha], "lr": self.algo.lr_alpha})
-        self.parameters = [p for group in groups for p in group["params"]]
-        self.optimizer = torch.optim.Adam(groups, fused=torch.device(env.device).type in ("cpu", "cuda"))
-        self.target_update = SoftUpdate(self.loss, tau=self.hp.tau)
-        self._updates = 0
+            groups.append({"params": [loss.log_alpha], "lr": self.algo.lr_alpha})
+        self.updater = SummedLossUpdater(groups, self.algo.max_grad_norm, env.device, [run.seed])
+        self.target_update = SoftUpdate(loss, tau=self.hp.tau)
         self._setup_data()
 
     @classmethod
@@ -112,27 +108,19 @@ class SacFamily(OffPolicyAlgorithm):
     def step(self, batch: TensorDictBase) -> TensorDictBase:
         """One update on ``batch``; the loss's outputs (detached)."""
         out = self.loss(batch)
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-        check_finite(total, out, [self.run.seed])
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        torch.nn.utils.clip_grad_norm_(self.parameters, self.algo.max_grad_norm)
-        self.optimizer.step()
+        self.updater.step(out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"], out)
         self.target_update.step()
-        self._updates += 1
         return out.detach()
 
     @property
     def updates(self) -> int:
-        return self._updates
+        return self.updater.updates
 
     # -- checkpoints -----------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        updater = {"optimizer": self.optimizer.state_dict(), "updates": self._updates}
-        return {"loss": self.loss.state_dict(), "updater": updater, **self.replay_state()}
+        return {"loss": self.loss.state_dict(), "updater": self.updater.state_dict(), **self.replay_state()}
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.optimizer.load_state_dict(state["updater"]["optimizer"])
-        self._updates = int(state["updater"]["updates"])
+        self.updater.load_state_dict(state["updater"])
         self.load_replay_state(state)

@@ -16,7 +16,7 @@ from uavvlc.learn.config.checks import (
     not_batched,
     validate_run,
 )
-from uavvlc.learn.config.compose import algorithm_family, load_group_option
+from uavvlc.learn.config.compose import algorithm_family, family_algorithms, load_group_option
 from uavvlc.learn.config.schema import (
     ALGORITHMS,
     CONF_DIR,
@@ -56,6 +56,7 @@ __all__ = [
     "check_device",
     "control_split",
     "device_problem",
+    "family_algorithms",
     "load_group_option",
     "not_batched",
     "register_configs",

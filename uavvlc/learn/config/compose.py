@@ -7,7 +7,7 @@ from omegaconf import DictConfig, OmegaConf
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
 from uavvlc.learn.config.checks import validate_run
-from uavvlc.learn.config.schema import CONF_DIR, AlgoConfig, LoggerConfig, RunConfig, TrainConfig
+from uavvlc.learn.config.schema import ALGORITHMS, CONF_DIR, AlgoConfig, LoggerConfig, RunConfig, TrainConfig
 
 
 def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
@@ -52,6 +52,11 @@ def algorithm_family(name: str) -> str:
     defaults = OmegaConf.load(path).get("defaults", []) if path.is_file() else []
     named = [str(entry).split("/")[-1].split("@")[0] for entry in defaults if "_schema" in str(entry)]
     return named[0].removesuffix("_schema") if named else "ddpg"
+
+
+def family_algorithms(family: str) -> tuple[str, ...]:
+    """The algorithms of ``conf/algo/`` in ``family`` (the paper's first)."""
+    return tuple(name for name in ALGORITHMS if algorithm_family(name) == family)
 
 
 def _schema(algo: type[AlgoConfig]) -> DictConfig:
