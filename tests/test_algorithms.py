@@ -47,15 +47,15 @@ def collected(algorithm, env, steps: int = 5):
     return AgentDone.from_env(env)(data)
 
 
-@pytest.mark.parametrize("algo", list(NEW))
-def test_each_new_algorithm_trains_end_to_end_beside_the_references(tmp_path, algo):
-    summary = train(compose_run(f"algo={algo}", *NEW[algo]), tmp_path)
-    assert summary["updates"] > 0
+def ends_beside_the_references(summary: dict, folder, loss_column: str) -> None:
+    """A run that trained, its final evaluation beside the heuristic's, the ceiling's and random's."""
+    assert summary["updates"] > 0 and (folder / "checkpoints" / "final.pt").is_file()
     for name in ("final_eval", "heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval"):
         assert -3.0 < summary[name]["steady_reward"] < 1.0, name
-    header = (tmp_path / "metrics.csv").read_text().splitlines()[0].split(",")
-    losses = {"masac": "train/loss_qvalue", "isac": "train/loss_qvalue", "mappo": "train/loss_objective"}
-    assert losses.get(algo, "train/loss_critic") in header
+    assert loss_column in (folder / "metrics.csv").read_text().splitlines()[0].split(",")
+
+
+LOSS_COLUMN = {"sac": "train/loss_qvalue", "ppo": "train/loss_objective"}
 
 
 @pytest.mark.parametrize(
@@ -68,15 +68,16 @@ def test_each_new_algorithm_trains_end_to_end_beside_the_references(tmp_path, al
     ],
     ids=["masac-allocation-nstep", "isac-motion-relative", "mappo-allocation-waypoint", "ippo-L1"],
 )
-def test_the_new_algorithms_under_partial_control_and_designs(tmp_path, algo, extra):
+def test_the_new_algorithms_end_to_end_under_partial_control_and_designs(tmp_path, algo, extra):
     summary = train(compose_run(f"algo={algo}", *extra), tmp_path)
-    assert summary["updates"] > 0 and summary["final_eval"] is not None
+    ends_beside_the_references(summary, tmp_path, LOSS_COLUMN["sac" if "sac" in algo else "ppo"])
 
 
 @pytest.mark.parametrize("algo", ["masac", "mappo"])
 def test_a_resumed_run_ends_with_the_numbers_of_an_uninterrupted_one(tmp_path, algo):
     extra = [f"algo={algo}", *NEW[algo], "train.checkpoint_every_frames=3"]
     full = train(compose_run(*extra), tmp_path / "full")
+    ends_beside_the_references(full, tmp_path / "full", LOSS_COLUMN["sac" if "sac" in algo else "ppo"])
     train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)  # mid-rollout for mappo
     last = tmp_path / "part" / "checkpoints" / "last.pt"
     resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
@@ -237,10 +238,11 @@ def test_ppo_uses_each_rollout_once_and_collects_none_at_random():
 
 def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(tmp_path):
     """``train.seeds=2`` of masac: two seed folders (as a batched run writes), seed 1's numbers its single run's."""
-    summary = train(compose_run("algo=masac", "seed=0", "train.seeds=2"), tmp_path / "seq")
+    short = ["train.total_decisions=160", "train.eval_every_frames=2"]  # 4 frames
+    summary = train(compose_run("algo=masac", "seed=0", "train.seeds=2", *short), tmp_path / "seq")
     assert summary["seeds"] == [0, 1] and len(summary["runs"]) == 2
     assert (tmp_path / "seq" / "batch.json").is_file()
-    single = train(compose_run("algo=masac", "seed=1"), tmp_path / "single")
+    single = train(compose_run("algo=masac", "seed=1", *short), tmp_path / "single")
     assert rows(tmp_path / "seq" / "seed1") == rows(tmp_path / "single")
     assert summary["runs"][1]["final_eval"] == single["final_eval"]
 

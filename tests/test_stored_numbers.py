@@ -41,3 +41,8 @@ def test_a_single_run_gives_the_stored_numbers(tmp_path, one_thread, case):
     assert [name for name in header if name not in ("decisions_per_s", "updates_per_s")] == expected["header"]
     assert rows(tmp_path) == expected["rows"]
     assert summary["final_eval"] == expected["final_eval"]
+    # and the run ends as every run does: its counts, its summary on disk, its final checkpoint
+    assert (summary["frames"], summary["decisions"]) == (8, 320)
+    assert summary["updates"] == 28  # 0.1 per decision from the frame that completes the 80 random ones: 7 x 4
+    assert json.loads((tmp_path / "summary.json").read_text())["final_eval"] == summary["final_eval"]
+    assert (tmp_path / "checkpoints" / "final.pt").is_file()

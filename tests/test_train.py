@@ -48,17 +48,14 @@ def rows(folder):
 @pytest.mark.parametrize(
     "overrides",
     [
-        ["algo=modified"],
-        ["algo=maddpg"],
-        ["algo=dec_maddpg"],
-        ["algo=ddpg"],
         ["algo=modified", "scenario.comp=false"],
         ["algo=modified", "scenario.motion=constant_velocity"],
         ["algo=modified", "algo.twin_local_critic=true"],
     ],
-    ids=["modified", "maddpg", "dec_maddpg", "ddpg", "no_comp", "constant_velocity", "twin_local_critic"],
+    ids=["no_comp", "constant_velocity", "twin_local_critic"],
 )
-def test_every_algorithm_and_baseline_runs_end_to_end(tmp_path, overrides):
+def test_every_baseline_runs_end_to_end(tmp_path, overrides):
+    """The system baselines end to end (each algorithm's own run: tests/test_stored_numbers.py)."""
     summary = train(compose_run(*overrides), tmp_path)
     assert summary["frames"] == 8 and summary["decisions"] == 320
     assert summary["updates"] == 28  # 0.1 per decision from the frame that completes the 80 random ones: 7 x 4
