@@ -53,6 +53,11 @@ class Algorithm:
         self.anneal_frames = anneal_frames
         self.seed_values = list(seeds) if seeds else None
         self.seeds = len(self.seed_values) if self.seed_values else 1
+        # residual learning's safeguards (design.*): the actors' last layer scaled at the start (a
+        # residual design's correction near 0), critic burn-in, the action penalty
+        design = run.design
+        self.actor_scale = design.residual_init if design.residual != "none" else 1.0
+        self.burn_in, self.action_penalty = design.critic_burn_in, design.action_penalty
 
     @classmethod
     def make_actor(cls, run: RunConfig, env, seeds: int = 1) -> TensorDictModuleBase:

@@ -40,6 +40,10 @@ class DdpgFamily(OffPolicyAlgorithm):
             self._setup_batched()
         self._setup_data()
 
+    @property
+    def actor_options(self) -> dict:
+        return {"actor_scale": self.actor_scale, "action_penalty": self.action_penalty}
+
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
         return make_actor(env, run.train.actor_hidden, joint=run.algo.critic == "joint", seeds=seeds)
@@ -47,10 +51,10 @@ class DdpgFamily(OffPolicyAlgorithm):
     def _setup_single(self) -> None:
         """The networks from torch's global generator (seeded with the run's seed), as SPEC 8's run."""
         env, design = self.env, self.run.design
-        self.loss = build_loss(env, self.algo, self.hp, self.split, bc_weight=design.bc_weight)
+        self.loss = build_loss(env, self.algo, self.hp, self.split, bc_weight=design.bc_weight, **self.actor_options)
         if design.demonstrations and design.bc_weight:
             self.demonstrations = self._replay(max(1, design.demonstrations))
-        self.updater = Updater(self.loss, self.algo, self.hp, self.demonstrations)
+        self.updater = Updater(self.loss, self.algo, self.hp, self.demonstrations, burn_in=self.burn_in)
         self.noise = make_exploration(self.hp, env.full_action_spec_unbatched, self.anneal_frames)
 
     def _setup_batched(self) -> None:
@@ -62,7 +66,7 @@ class DdpgFamily(OffPolicyAlgorithm):
         saved = torch.get_rng_state()
         for seed in self.seed_values:
             torch.manual_seed(seed)
-            singles.append(build_loss(env, self.algo, self.hp, self.split))
+            singles.append(build_loss(env, self.algo, self.hp, self.split, **self.actor_options))
             stream = torch.Generator(device=env.device)
             stream.set_state(torch.get_rng_state())
             streams.append(stream)
@@ -75,10 +79,18 @@ class DdpgFamily(OffPolicyAlgorithm):
         self.template = singles[0].state_dict()  # the format of a seed's loss state
         self.actor_template = singles[0].actor_network.state_dict()  # and of its actor's
         self.loss = build_loss(
-            env, self.algo, self.hp, self.split, seeds=self.seeds, noise_generator=self.device_streams
+            env,
+            self.algo,
+            self.hp,
+            self.split,
+            seeds=self.seeds,
+            noise_generator=self.device_streams,
+            **self.actor_options,
         )
         load_seed_loss_states(self.loss, [single.state_dict() for single in singles])
-        self.updater = Updater(self.loss, self.algo, self.hp, streams=self.streams, names=self.seed_values)
+        self.updater = Updater(
+            self.loss, self.algo, self.hp, streams=self.streams, names=self.seed_values, burn_in=self.burn_in
+        )
         getattr(env, "base_env", env).action_generator = self.device_streams  # the random first actions
         spec = env.full_action_spec_unbatched
         self.noise = make_exploration(self.hp, spec, self.anneal_frames, generator=self.device_streams)

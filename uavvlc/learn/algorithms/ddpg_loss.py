@@ -14,7 +14,9 @@ exist and what each learns (``DdpgConfig``):
   overestimation (docs/results/tuning/);
 - optionally (``train.actor_saturation_penalty = c > 0``, also beyond SPEC 8, for any algorithm)
   an actor term: ``c mean(x^2)`` of the actors' pre-tanh outputs ``x``, whose tanh passes almost
-  no gradient once saturated.
+  no gradient once saturated;
+- optionally (``design.action_penalty = lambda > 0``, residual learning's safeguard, SPEC 8b) an
+  actor term ``lambda mean ||a||^2`` of the actors' actions (a residual design's correction).
 
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
 coming from the batch (MADDPG): ``-(Q_G1(o, a_-f, pi_f(o_f)) + Q_f(o_f, pi_f(o_f)))`` for
@@ -98,6 +100,7 @@ class MultiAgentDDPGLoss(LossModule):
         gamma: float,
         local_critic_twin: TensorDictModule | None = None,
         saturation_penalty: float = 0.0,
+        action_penalty: float = 0.0,
         split: ControlSplit | None = None,
         bc_weight: float = 0.0,
         n_step: int = 1,
@@ -115,6 +118,7 @@ class MultiAgentDDPGLoss(LossModule):
         self.split = None if split is None or split.full else split
         self.gamma = gamma
         self.saturation_penalty = float(saturation_penalty)
+        self.action_penalty = float(action_penalty)  # lambda of lambda ||a||^2 on the agents' (residual) action
         self.actor_network = actor
         self.local_critic = local_critic
         self.global_critic = global_critic
@@ -380,6 +384,8 @@ class MultiAgentDDPGLoss(LossModule):
             terms["global"] = self.nets["global_critic"].net.member_of_each_seed(per_seed, 0, detach=True).flatten(0, 1)
         if self.saturation_penalty:  # -c mean_A(x^2) of the pre-tanh outputs: pulls them off the bounds
             terms["saturation"] = -self.saturation_penalty * pre_tanh.pow(2).mean(-1, keepdim=True)
+        if self.action_penalty:  # -lambda ||a||^2 of the agents' action (a residual's size: residual learning)
+            terms["action"] = -self.action_penalty * pre_tanh.tanh().pow(2).sum(-1, keepdim=True)
         return terms
 
     def actor_loss(self, batch: TensorDictBase, demonstrations: TensorDictBase | None = None) -> TensorDict:

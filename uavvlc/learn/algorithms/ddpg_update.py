@@ -17,7 +17,7 @@ from uavvlc.learn.algorithms.ddpg_loss import MultiAgentDDPGLoss, SoftTargetUpda
 from uavvlc.learn.config import DdpgConfig, TrainConfig
 from uavvlc.learn.networks.ddpg import make_actor, make_global_critic, make_local_critic
 from uavvlc.learn.networks.seed_parameters import SeedParameters
-from uavvlc.learn.networks.stacked import seed_means
+from uavvlc.learn.networks.stacked import scale_output_layer, seed_means
 
 
 def build_loss(
@@ -28,6 +28,8 @@ def build_loss(
     bc_weight: float = 0.0,
     seeds: int = 1,
     noise_generator=None,
+    actor_scale: float = 1.0,
+    action_penalty: float = 0.0,
 ) -> MultiAgentDDPGLoss:
     """The algorithm's actor and critics, wrapped in the one loss module.
 
@@ -35,8 +37,12 @@ def build_loss(
     :class:`~uavvlc.learn.designs.env.ControlledEnv`, whose action spec is the agents' part, and
     ``split`` says which part that is). ``seeds``: that many runs' networks stacked (their weights
     as initialized here are overwritten by the seeds' own, see ``uavvlc.learn.networks.seed_state``);
-    ``noise_generator``: the seeds' streams for the target smoothing (None: torch's global)."""
+    ``noise_generator``: the seeds' streams for the target smoothing (None: torch's global).
+    ``actor_scale``: the actor's last layer scaled by it (a residual design's start near zero);
+    ``action_penalty``: lambda of the actor loss's ``lambda mean ||a||^2``."""
     actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint", seeds=seeds)
+    if actor_scale != 1.0:
+        scale_output_layer(actor, actor_scale)
     local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds)
     global_critic = make_global_critic(env, hp.global_critic_hidden, seeds=seeds) if algo.twin_global_critic else None
     twin = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds) if algo.twin_local_critic else None
@@ -48,6 +54,7 @@ def build_loss(
         gamma=hp.gamma,
         local_critic_twin=twin,
         saturation_penalty=hp.actor_saturation_penalty,
+        action_penalty=action_penalty,
         split=split,
         bc_weight=bc_weight,
         n_step=hp.n_step,
@@ -86,7 +93,14 @@ class Updater:
     """
 
     def __init__(
-        self, loss: MultiAgentDDPGLoss, algo: DdpgConfig, hp: TrainConfig, demonstrations=None, streams=None, names=None
+        self,
+        loss: MultiAgentDDPGLoss,
+        algo: DdpgConfig,
+        hp: TrainConfig,
+        demonstrations=None,
+        streams=None,
+        names=None,
+        burn_in: int = 0,
     ):
         self.loss = loss
         self.seeds, self.streams = loss.seeds, streams
@@ -94,6 +108,7 @@ class Updater:
         # a replay buffer of demonstrations (behaviour cloning; a batched run: one per seed), or None
         self.demonstrations = demonstrations
         self.policy_delay = algo.policy_delay
+        self.burn_in = burn_in  # updates of the critics alone (the actors frozen) first
         self.batch_size = hp.batch_size
         self.actor_optim, self.critic_optim, self.actor_views, self.critic_views = make_optimizers(loss, hp)
         self.target_update = SoftTargetUpdate(loss, tau=hp.tau)
@@ -153,6 +168,9 @@ class Updater:
         self._step(self.critic_optim, self.critic_views, total)
         self.updates += 1
         if self.updates % self.policy_delay:
+            return critic_terms, None
+        if self.updates <= self.burn_in:  # critic burn-in: the actors frozen, the targets follow the critics
+            self.target_update.step()
             return critic_terms, None
         demonstrations = None if self.demonstrations is None else self.sample(self.demonstrations, self.batch_size)
         actor_terms = self.loss.actor_loss(batch, demonstrations)

@@ -19,9 +19,10 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
 from uavvlc.learn.algorithms.base import Algorithm
-from uavvlc.learn.algorithms.summed_update import SummedLossUpdater
+from uavvlc.learn.algorithms.summed_update import SummedLossUpdater, mean_action_norm
 from uavvlc.learn.networks.ddpg import ACTION
 from uavvlc.learn.networks.probabilistic import ACTION_LOG_PROB, STATE_VALUE, make_probabilistic_actor, make_v_critic
+from uavvlc.learn.networks.stacked import scale_output_layer
 
 REWARD, DONE, TERMINATED = ("agents", "reward"), ("agents", "done"), ("agents", "terminated")
 ADVANTAGE, VALUE_TARGET = ("agents", "advantage"), ("agents", "value_target")
@@ -51,6 +52,8 @@ class PpoFamily(Algorithm):
     def _make_loss(self) -> ClipPPOLoss:
         algo, hp = self.algo, self.hp
         actor = make_probabilistic_actor(self.env, hp.actor_hidden)
+        if self.actor_scale != 1.0:  # a residual design's start near zero
+            scale_output_layer(actor, self.actor_scale)
         critic = make_v_critic(self.env, hp.local_critic_hidden, algo.centralised_critic)
         loss = ClipPPOLoss(
             actor_network=actor,
@@ -122,7 +125,11 @@ class PpoFamily(Algorithm):
     def step(self, batch: TensorDictBase) -> TensorDictBase:
         """One update on a minibatch; the loss's outputs (detached)."""
         out = self.loss(batch)
-        self.updater.step(sum(out[key] for key in LOSSES if key in out.keys()), out)
+        total = sum(out[key] for key in LOSSES if key in out.keys())
+        if self.action_penalty:
+            out["loss_action"] = self.action_penalty * mean_action_norm(self.loss.actor_network, batch)
+            total = total + out["loss_action"]
+        self.updater.step(total, out)
         return out.detach()
 
     @property

@@ -18,11 +18,12 @@ from tensordict import TensorDictBase
 from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
 
 from uavvlc.learn.algorithms.off_policy import OffPolicyAlgorithm
-from uavvlc.learn.algorithms.summed_update import SummedLossUpdater
+from uavvlc.learn.algorithms.summed_update import SummedLossUpdater, mean_action_norm
 from uavvlc.learn.designs.control import HEURISTIC_ACTION
 from uavvlc.learn.designs.nstep import AGENT_STEPS
 from uavvlc.learn.networks.ddpg import ACTION, OBS
 from uavvlc.learn.networks.probabilistic import STATE_ACTION_VALUE, make_probabilistic_actor, make_q_critic
+from uavvlc.learn.networks.stacked import scale_output_layer
 
 REWARD, DONE, TERMINATED = ("agents", "reward"), ("agents", "done"), ("agents", "terminated")
 
@@ -50,6 +51,8 @@ class SacFamily(OffPolicyAlgorithm):
     def _make_loss(self) -> SACLoss:
         algo, hp = self.algo, self.hp
         actor = make_probabilistic_actor(self.env, hp.actor_hidden)
+        if self.actor_scale != 1.0:  # a residual design's start near zero
+            scale_output_layer(actor, self.actor_scale)
         critic = make_q_critic(self.env, hp.local_critic_hidden, algo.centralised_critic, self.split)
         loss = SACLoss(
             actor_network=actor,
@@ -108,7 +111,14 @@ class SacFamily(OffPolicyAlgorithm):
     def step(self, batch: TensorDictBase) -> TensorDictBase:
         """One update on ``batch``; the loss's outputs (detached)."""
         out = self.loss(batch)
-        self.updater.step(out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"], out)
+        if self.updater.updates < self.burn_in:  # critic burn-in: the critics alone, the actor and alpha frozen
+            total = out["loss_qvalue"]
+        else:
+            total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+        if self.action_penalty:
+            out["loss_action"] = self.action_penalty * mean_action_norm(self.loss.actor_network, batch)
+            total = total + out["loss_action"]
+        self.updater.step(total, out)
         self.target_update.step()
         return out.detach()
 

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uavvlc.learn.algorithms.base import check_finite
+from uavvlc.learn.networks.ddpg import ACTION
 
 
 class SummedLossUpdater:
@@ -35,3 +37,11 @@ class SummedLossUpdater:
     def load_state_dict(self, state: dict) -> None:
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
+
+
+def mean_action_norm(actor, batch: TensorDictBase) -> torch.Tensor:
+    """``mean ||a||^2`` of the actor's deterministic action (its distribution's, ``tanh`` of its
+    location) on ``batch``'s observations, with gradient: residual learning's action penalty."""
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        action = actor(batch.select(*actor.in_keys).clone()).get(ACTION)
+    return action.pow(2).sum(-1).mean()

@@ -91,7 +91,12 @@ class PpoConfig(AlgoConfig):
     max_grad_norm: float = 1.0
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
-        on_policy = ("design.demonstrations", "design.bc_weight", "train.actor_saturation_penalty")
+        on_policy = (
+            "design.demonstrations",
+            "design.bc_weight",
+            "train.actor_saturation_penalty",
+            "design.critic_burn_in",
+        )
         hp = run.train
         frames = hp.total_decisions // (hp.num_envs * run.scenario.decisions_per_frame)
         return [

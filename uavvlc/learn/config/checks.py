@@ -8,6 +8,7 @@ from uavvlc.env.actions import CONTROLLERS, ControlSplit
 from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
 from uavvlc.learn.config.schema import (
     ALGORITHMS,
+    RESIDUAL_BASES,
     WAYPOINTS,
     AlgoConfig,
     ControlConfig,
@@ -199,6 +200,29 @@ def _design_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[st
             design.bc_weight == 0 or design.demonstrations > 0,
             "0 unless design.demonstrations > 0 (the term clones the demonstrations)",
         ),
+        *_residual_rules(design),
+    ]
+
+
+def _residual_rules(design: DesignConfig) -> list[tuple[str, bool, str]]:
+    margin = design.residual_base_margin
+    return [
+        ("design.residual", design.residual in RESIDUAL_BASES, f"one of {list(RESIDUAL_BASES)}"),
+        (
+            "design.residual",
+            design.residual == "none" or design.waypoint == "none",
+            "'none' with a design.waypoint (the residual corrects the base's command, not a waypoint)",
+        ),
+        ("design.residual_scale", design.residual_scale > 0, "a number > 0"),
+        ("design.residual_base_margin", margin is None or margin >= 0, "null or a number >= 0 (m)"),
+        (
+            "design.residual_base_margin",
+            margin is None or design.residual == "heuristic",
+            "null unless design.residual='heuristic' (the margin is the heuristic base's)",
+        ),
+        ("design.residual_init", design.residual_init > 0, "a number > 0 (1: the networks' own initialization)"),
+        ("design.critic_burn_in", design.critic_burn_in >= 0, "an integer >= 0 (0: none)"),
+        ("design.action_penalty", design.action_penalty >= 0, "a number >= 0 (0: none)"),
     ]
 
 

@@ -100,6 +100,7 @@ class ControlConfig:
 
 
 WAYPOINTS = ("none", "uav", "users", "cone")
+RESIDUAL_BASES = ("none", "heuristic", "ceiling")
 
 
 @dataclass
@@ -122,6 +123,16 @@ class DesignConfig:
     demonstrations: int = 0
     demonstration_noise: float = 0.3
     bc_weight: float = 0.0
+    # residual learning over a base controller (SPEC 8b, revision 5; Silver et al. 2018): "heuristic"
+    # or "ceiling"; the agents' action a is a correction, the executed part clip(base + residual_scale a),
+    # the base's action appended to the observation (uavvlc/learn/designs/residual.py)
+    residual: str = "none"
+    residual_scale: float = 0.3  # beta of clip(base + beta a)
+    residual_base_margin: float | None = None  # the heuristic base's coverage margin (m); None: its own
+    # the safeguards of residual learning (any design, any family that has the term):
+    residual_init: float = 0.01  # with a residual: the actors' last layer scaled by this at the start (near 0)
+    critic_burn_in: int = 0  # updates of the critics alone, the actors frozen, before the actors learn
+    action_penalty: float = 0.0  # lambda of lambda * mean ||a||^2 of the actors' (mean) action, in the actor loss
 
 
 @dataclass

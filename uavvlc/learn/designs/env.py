@@ -15,6 +15,7 @@ from uavvlc.env import UavVlcEnv
 from uavvlc.learn.config import DesignConfig, control_split
 from uavvlc.learn.designs.control import HeuristicControl
 from uavvlc.learn.designs.relative_features import RelativeFeatures
+from uavvlc.learn.designs.residual import ResidualControl
 from uavvlc.learn.designs.waypoint import WaypointMotion
 
 
@@ -45,8 +46,9 @@ class ControlledEnv(TransformedEnv):
 def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
     """``env`` itself for the paper's design under full control; else ``env`` under the transforms.
 
-    Their order matters for the action: a step inverts them last to first, so the agents' part is
-    first completed by the heuristic's (``HeuristicControl``), then a waypoint becomes a command.
+    Their order matters for the action: a step inverts them last to first, so the agents'
+    correction first becomes their part (``ResidualControl``), which the heuristic's completes
+    (``HeuristicControl``), then a waypoint becomes a command.
     """
     design = design or DesignConfig()
     transforms = []
@@ -56,6 +58,10 @@ def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
         transforms.append(WaypointMotion(env, design.waypoint, design.waypoint_range))
     if not split.full:
         transforms.append(HeuristicControl(env, split))
+    if design.residual != "none":  # last: its inverse turns the agents' correction into their part first
+        transforms.append(
+            ResidualControl(env, split, design.residual, design.residual_scale, design.residual_base_margin)
+        )
     if not transforms:
         return env
     return ControlledEnv(env, transforms[0] if len(transforms) == 1 else Compose(*transforms))

@@ -227,3 +227,16 @@ def seed_means(value: torch.Tensor, seeds: int) -> torch.Tensor:
     if value.is_contiguous():
         return value.reshape(seeds, -1).mean(1)
     return torch.stack([block.mean() for block in value.chunk(seeds)])
+
+
+@torch.no_grad()
+def scale_output_layer(module: nn.Module, scale: float) -> None:
+    """Scale the last layer's weights and biases of every :class:`StackedMLP` in ``module`` by
+    ``scale`` (residual learning's start near zero: an actor's outputs, and so its correction, small)."""
+    nets = [net for net in module.modules() if isinstance(net, StackedMLP)]
+    if not nets:
+        raise ValueError(f"scale_output_layer: {type(module).__name__} holds no StackedMLP")
+    for net in nets:
+        weight, bias = net.layers()[-1]
+        weight.mul_(scale)
+        bias.mul_(scale)
