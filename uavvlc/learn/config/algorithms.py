@@ -96,6 +96,7 @@ class PpoConfig(AlgoConfig):
             "design.bc_weight",
             "train.actor_saturation_penalty",
             "design.critic_burn_in",
+            "design.jump_start",
         )
         hp = run.train
         frames = hp.total_decisions // (hp.num_envs * run.scenario.decisions_per_frame)
@@ -133,5 +134,7 @@ def not_done_by(algo: AlgoConfig, run: RunConfig, keys: tuple[str, ...]) -> list
     for key in keys:
         group, name = key.split(".")
         value = getattr(getattr(run, group), name)
-        rules.append((key, not value, f"0 with algo={algo.name} (the {algo.family} family has no such term)"))
+        rules.append(
+            (key, not value, f"0 or false (off) with algo={algo.name} (the {algo.family} family has no such term)")
+        )
     return rules

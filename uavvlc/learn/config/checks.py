@@ -223,6 +223,13 @@ def _residual_rules(design: DesignConfig) -> list[tuple[str, bool, str]]:
         ("design.residual_init", design.residual_init > 0, "a number > 0 (1: the networks' own initialization)"),
         ("design.critic_burn_in", design.critic_burn_in >= 0, "an integer >= 0 (0: none)"),
         ("design.action_penalty", design.action_penalty >= 0, "a number >= 0 (0: none)"),
+        ("design.jump_start_stages", design.jump_start_stages >= 1, "an integer >= 1"),
+        ("design.jump_start_tolerance", design.jump_start_tolerance >= 0, "a number >= 0"),
+        (
+            "design.jump_start",
+            not design.jump_start or design.residual == "none",
+            "false with design.residual (the guide's decision is not a correction)",
+        ),
     ]
 
 

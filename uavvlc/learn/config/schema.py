@@ -133,6 +133,13 @@ class DesignConfig:
     residual_init: float = 0.01  # with a residual: the actors' last layer scaled by this at the start (near 0)
     critic_burn_in: int = 0  # updates of the critics alone, the actors frozen, before the actors learn
     action_penalty: float = 0.0  # lambda of lambda * mean ||a||^2 of the actors' (mean) action, in the actor loss
+    # jump-start RL (Uchendu et al. 2022): the heuristic flies each training episode's first frames,
+    # the learner the rest; the guide's share shrinks in jump_start_stages steps from the whole
+    # episode to none, a step after each episode within jump_start_tolerance of the all-guide one's
+    # reward (uavvlc/learn/designs/jump_start.py); evaluations are the learner's alone
+    jump_start: bool = False
+    jump_start_stages: int = 5
+    jump_start_tolerance: float = 0.05
 
 
 @dataclass

@@ -34,6 +34,7 @@ from uavvlc.learn.algorithms import NonFiniteLoss, make_algorithm
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
+from uavvlc.learn.designs.jump_start import JumpStart
 from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate, evaluate_seeds
 from uavvlc.learn.evaluation.references import reference_evaluations
 from uavvlc.learn.evaluation.worker import (
@@ -181,6 +182,11 @@ class Experiment:
         run's seeds stacked in them)."""
         seeds = self.seed_values if self.seeds > 1 else None
         self.algorithm = make_algorithm(self.run, self.env, self.anneal_frames, seeds)
+        # jump-start [SPEC 8b]: the heuristic guides each training episode's first frames (collection only)
+        self.jump_start = None
+        if self.run.design.jump_start:
+            policy = self.algorithm.collection_policy()
+            self.jump_start = JumpStart(policy, self.env, self.split, self.run.design, self.seeds)
 
     def _setup_collector(self) -> None:
         remaining = max(1, self.total_frames - self.progress.frame)
@@ -188,7 +194,7 @@ class Experiment:
         random_decisions = max(0, self.algorithm.random_decisions() - self.progress.decisions)
         self.collector = Collector(
             self.env,
-            self.algorithm.collection_policy(),
+            self.algorithm.collection_policy() if self.jump_start is None else self.jump_start,
             frames_per_batch=per_batch,
             total_frames=remaining * per_batch,
             init_random_frames=self.seeds * random_decisions,
@@ -207,6 +213,7 @@ class Experiment:
         carrier = collector_carrier(self.collector)
         return {
             **(self.algorithm.state_dict() if single else self.algorithm.seed_state_dict(k)),
+            **({} if self.jump_start is None else {"jump_start": self.jump_start.stage_state(None if single else k)}),
             "progress": asdict(self.progress),
             "rows": member.table.rows,
             "held_rows": [self._seed_held_rows(held, k) for held in self.held],
@@ -229,11 +236,14 @@ class Experiment:
         here, before anything is written. A batched run is resumed seed by seed, each as a single run."""
         if self.seeds > 1:
             raise checkpoint.CheckpointError("a batched run is resumed seed by seed: resume one seed's checkpoint")
-        needed = [key for key in (*self.algorithm.required_keys(), *CHECKPOINT_KEYS) if key not in state]
+        required = [*self.algorithm.required_keys(), *(["jump_start"] if self.jump_start is not None else [])]
+        needed = [key for key in (*required, *CHECKPOINT_KEYS) if key not in state]
         if needed:
             raise checkpoint.CheckpointError(f"not a whole uavvlc checkpoint: it has no {', '.join(needed)}")
         try:
             self.algorithm.load_state_dict(state)
+            if self.jump_start is not None:
+                self.jump_start.load_stage_state(state["jump_start"])
             self.progress = Progress(**state["progress"])
             self.members[0].table = CsvTable(self.out / "metrics.csv", state["rows"])  # written when fit starts
             self.held = [HeldRows(**held) for held in state.get("held_rows", [])]  # finished in fit
@@ -436,6 +446,11 @@ class Experiment:
         sent to the worker: the rows are then held until it is in), written in frame order."""
         for k, (table, row) in enumerate(zip(self._tables(), rows, strict=True)):
             self._episode_means(table.rows + [held.rows[k] for held in self.held], row)
+        if self.jump_start is not None:  # the guide's frames this episode, and its curriculum's next stage
+            for row, frames in zip(rows, self.jump_start.frames_now(), strict=True):
+                row["jump_start_frames"] = frames
+            if "episode/reward" in rows[0]:
+                self.jump_start.episode_done([row["episode/reward"] for row in rows])
         held = HeldRows(self.progress.frame, rows)
         if self._evaluates(held.frame):
             if self.evaluation_worker is None:
