@@ -75,7 +75,7 @@ def test_the_new_algorithms_end_to_end_under_partial_control_and_designs(tmp_pat
 
 @pytest.mark.parametrize("algo", ["masac", "mappo"])
 def test_a_resumed_run_ends_with_the_numbers_of_an_uninterrupted_one(tmp_path, algo):
-    extra = [f"algo={algo}", *NEW[algo], "train.checkpoint_every_frames=3"]
+    extra = [f"algo={algo}", *NEW[algo], "train.checkpoint_every_decisions=120"]
     full = train(compose_run(*extra), tmp_path / "full")
     ends_beside_the_references(full, tmp_path / "full", LOSS_COLUMN["sac" if "sac" in algo else "ppo"])
     train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)  # mid-rollout for mappo
@@ -238,7 +238,7 @@ def test_ppo_uses_each_rollout_once_and_collects_none_at_random():
 
 def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(tmp_path):
     """``train.seeds=2`` of masac: two seed folders (as a batched run writes), seed 1's numbers its single run's."""
-    short = ["train.total_decisions=160", "train.eval_every_frames=2"]  # 4 frames
+    short = ["train.total_decisions=160", "train.eval_every_decisions=80"]  # 4 frames
     summary = train(compose_run("algo=masac", "seed=0", "train.seeds=2", *short), tmp_path / "seq")
     assert summary["seeds"] == [0, 1] and len(summary["runs"]) == 2
     assert (tmp_path / "seq" / "batch.json").is_file()

@@ -99,7 +99,7 @@ def test_the_run_takes_the_workers_references(tmp_path, monkeypatch):
     (the periodic evaluation it then owes, at the last frame, the run computes itself)."""
     made_up = {name: {"steady_reward": 1000.0 + i, "reward": 0.0} for i, name in enumerate(REFERENCES)}
     fake_worker(monkeypatch, BEGUN + message_code(("references", made_up)))
-    summary = train(compose_run("train.eval_every_frames=100"), tmp_path)
+    summary = train(compose_run("train.eval_every_decisions=4000"), tmp_path)
     assert summary["heuristic_policy_eval"]["steady_reward"] == 1000.0
     assert summary["random_policy_eval"]["steady_reward"] == 1002.0
 

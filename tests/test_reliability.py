@@ -38,10 +38,10 @@ TINY = [
     "train.actor_hidden=[16]",
     "train.local_critic_hidden=[16]",
     "train.global_critic_hidden=[16]",
-    "train.eval_every_frames=4",
+    "train.eval_every_decisions=160",
     "train.eval_envs=2",
     "train.final_eval_envs=2",
-    "train.checkpoint_every_frames=4",
+    "train.checkpoint_every_decisions=160",
     "scenario.frames_per_episode=5",
     "progress=false",
 ]
@@ -392,7 +392,7 @@ def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Updater, "update", update_then_signals)
     with pytest.raises(SystemExit) as exit_status:
-        train(compose_run("train.updates_per_decision=1", "train.checkpoint_every_frames=1"), tmp_path)
+        train(compose_run("train.updates_per_decision=1", "train.checkpoint_every_decisions=40"), tmp_path)
     assert exit_status.value.code == 128 + signal.SIGINT
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["stopped_by"] == "SIGTERM, then SIGINT" and summary["final_eval"] is None

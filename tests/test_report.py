@@ -464,7 +464,7 @@ def test_real_tiny_run_with_trajectories(tmp_path):
     """A real run folder (about 10 s of training) read back, with E7's rollout of its checkpoint."""
     job = tmp_path / "sweep" / "job0"
     tiny = ["train.total_decisions=320", "train.num_envs=4", "train.init_random_decisions=80"]
-    tiny += ["train.eval_every_frames=4", "train.eval_envs=2", "train.final_eval_envs=2", "progress=false"]
+    tiny += ["train.eval_every_decisions=160", "train.eval_envs=2", "train.final_eval_envs=2", "progress=false"]
     tiny += ["scenario.frames_per_episode=5"]
     subprocess.run([sys.executable, "-m", "uavvlc.train", *tiny, f"hydra.run.dir={job}"], check=True)
     md = build_report(job.parent, trajectory_frames=3).read_text()

@@ -23,10 +23,10 @@ TINY = [
     "train.actor_hidden=[32]",
     "train.local_critic_hidden=[32]",
     "train.global_critic_hidden=[32]",
-    "train.eval_every_frames=4",
+    "train.eval_every_decisions=160",
     "train.eval_envs=2",
     "train.final_eval_envs=2",
-    "train.checkpoint_every_frames=4",
+    "train.checkpoint_every_decisions=160",
     "scenario.frames_per_episode=5",
     "progress=false",
 ]

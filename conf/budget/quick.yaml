@@ -5,6 +5,6 @@
 train:
   seeds: 3  # seeds 0 .. 2 of every variant in one job (train.seeds: one process)
   total_decisions: 8000
-  eval_every_frames: 20
-  checkpoint_every_frames: 50
+  eval_every_decisions: 1600  # 20 frames of 8 scenarios x 10 decisions
+  checkpoint_every_decisions: 4000
 progress: false

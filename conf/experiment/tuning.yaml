@@ -16,7 +16,7 @@ progress: false
 train:
   seeds: 3
   total_decisions: 60000
-  eval_every_frames: 50
+  eval_every_decisions: 4000  # 50 frames of 8 scenarios x 10 decisions
 hydra:
   sweep:
     dir: multirun/tuning/${now:%Y-%m-%d_%H-%M-%S}

@@ -19,5 +19,5 @@ gamma: 0.99
 tau: 0.0005
 exploration_sigma_init: 0.5
 exploration_sigma_end: 0.05
-eval_every_frames: 25
-checkpoint_every_frames: 50
+eval_every_decisions: 2500  # 25 frames of the paper's scenario (100 decisions a frame)
+checkpoint_every_decisions: 5000

@@ -21,10 +21,10 @@ exploration_sigma_init: 0.32
 exploration_sigma_end: 0.05
 exploration_anneal_fraction: 0.6
 actor_saturation_penalty: 0.0
-eval_every_frames: 100
+eval_every_decisions: 8000  # 100 frames of the default scenario's 8 x 10 decisions
 eval_envs: 8
 final_eval_envs: 32
 eval_seed: 10000
-checkpoint_every_frames: 100
+checkpoint_every_decisions: 8000
 device: cpu
 threads: 1

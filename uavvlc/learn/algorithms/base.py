@@ -58,6 +58,7 @@ class Algorithm:
         design = run.design
         self.actor_scale = design.residual_init if design.residual != "none" else 1.0
         self.burn_in, self.action_penalty = design.critic_burn_in, design.action_penalty
+        self.critic_layer_norm = design.critic_layer_norm  # RLPD's critics
 
     @classmethod
     def make_actor(cls, run: RunConfig, env, seeds: int = 1) -> TensorDictModuleBase:

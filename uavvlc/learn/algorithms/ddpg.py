@@ -42,7 +42,12 @@ class DdpgFamily(OffPolicyAlgorithm):
 
     @property
     def actor_options(self) -> dict:
-        return {"actor_scale": self.actor_scale, "action_penalty": self.action_penalty}
+        return {
+            "actor_scale": self.actor_scale,
+            "action_penalty": self.action_penalty,
+            "critic_layer_norm": self.critic_layer_norm,
+            "bc_alpha": self.run.design.bc_alpha,
+        }
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
@@ -113,7 +118,7 @@ class DdpgFamily(OffPolicyAlgorithm):
             self.demonstrations.extend(data.select(keys.observation, keys.demonstration_action).reshape(-1))
 
     def update(self, due: int, should_stop=None):
-        return self.updater.run(self.buffer if self.seeds == 1 else self.buffers, due, should_stop=should_stop)
+        return self.updater.run(self.sampled if self.seeds == 1 else self.buffers, due, should_stop=should_stop)
 
     @property
     def updates(self) -> int:
@@ -170,6 +175,7 @@ class DdpgFamily(OffPolicyAlgorithm):
             "updater": optimizers | {"updates": self.updater.updates},
             "buffer": checkpoint.buffer_state(self.buffers[k]),
             "demonstrations": None,
+            "demonstration_replay": None,
             "nstep": None
             if self.nstep is None
             else {"pending": None if pending is None else pending.chunk(self.seeds)[k].to_dict()},

@@ -60,6 +60,9 @@ from uavvlc.learn.networks.stacked import (
 )
 from uavvlc.learn.networks.stacked import member_first as to_member_first
 
+#: the actor objective's terms that are penalties, not critics' values (TD3+BC's scale leaves them)
+PENALTY_TERMS = ("saturation", "action")
+
 
 class MultiAgentDDPGLoss(LossModule):
     """The critics' and the actors' losses of one algorithm; see the module docstring."""
@@ -105,6 +108,7 @@ class MultiAgentDDPGLoss(LossModule):
         bc_weight: float = 0.0,
         n_step: int = 1,
         noise_generator=None,
+        bc_alpha: float | None = None,
     ):
         super().__init__()
         self.algo = algo
@@ -113,6 +117,7 @@ class MultiAgentDDPGLoss(LossModule):
         # uavvlc.env.streams.BlockGenerator of the seeds' streams, blocks on dim 0)
         self.noise_generator = noise_generator
         self.bc_weight = float(bc_weight)
+        self.bc_alpha = None if bc_alpha is None else float(bc_alpha)  # TD3+BC's alpha of alpha / mean|Q|
         self.n_step = int(n_step)  # > 1: the batch holds n-step rewards and steps_to_next_obs (learn/nstep.py)
         # which part of the executed action the actors choose [D15]; None: all of it
         self.split = None if split is None or split.full else split
@@ -393,11 +398,15 @@ class MultiAgentDDPGLoss(LossModule):
 
         With ``demonstrations`` (observations and the demonstrator's actions, ``bc_weight > 0``):
         plus ``bc_weight * loss_bc``, ``loss_bc = mean_(n, f) ||pi_f(o) - a_demo||^2`` (DDPGfD,
-        TD3+BC), reported as ``loss_bc``.
+        TD3+BC), reported as ``loss_bc``. With ``bc_alpha`` the Q term is TD3+BC's
+        ``-(alpha / mean|Q|) mean Q``, ``mean|Q|`` detached (reported as ``bc_q_scale``).
         """
         terms = self.actor_objective(batch)
-        loss = -self.per_seed_mean(sum(terms.values()))
-        out = {f"actor_{name}_q": value.detach() for name, value in terms.items()}
+        out = {f"actor_{name}_q": v.detach() for name, v in terms.items()}
+        if self.bc_alpha is None:
+            loss = -self.per_seed_mean(sum(terms.values()))
+        else:
+            loss, out["bc_q_scale"] = self.normalised_q_loss(terms)
         if demonstrations is not None and self.bc_weight:
             cloned = self.policy(self.seeded(demonstrations, self.tensor_keys.observation))  # [S F, n, A]
             target = to_member_first(self.seeded(demonstrations, self.tensor_keys.demonstration_action))
@@ -406,6 +415,17 @@ class MultiAgentDDPGLoss(LossModule):
             out["loss_bc"] = bc.detach()
         out["loss_actor"] = loss
         return self._losses(batch, out)
+
+    def normalised_q_loss(self, terms: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """TD3+BC's ``-(alpha / mean|Q|) mean Q`` over the critics' terms (``mean|Q|`` detached),
+        minus the penalties' mean unscaled; and the scale ``[S]``."""
+        values = sum(value for name, value in terms.items() if name not in PENALTY_TERMS)
+        scale = self.bc_alpha / self.per_seed_mean(values.abs()).detach().clamp_min(1e-8)
+        loss = -scale * self.per_seed_mean(values)
+        penalties = [value for name, value in terms.items() if name in PENALTY_TERMS]
+        if penalties:
+            loss = loss - self.per_seed_mean(sum(penalties))
+        return loss, scale
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         return self.critic_loss(batch).update(self.actor_loss(batch))

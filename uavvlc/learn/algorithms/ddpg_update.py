@@ -30,6 +30,8 @@ def build_loss(
     noise_generator=None,
     actor_scale: float = 1.0,
     action_penalty: float = 0.0,
+    critic_layer_norm: bool = False,
+    bc_alpha: float | None = None,
 ) -> MultiAgentDDPGLoss:
     """The algorithm's actor and critics, wrapped in the one loss module.
 
@@ -39,13 +41,15 @@ def build_loss(
     as initialized here are overwritten by the seeds' own, see ``uavvlc.learn.networks.seed_state``);
     ``noise_generator``: the seeds' streams for the target smoothing (None: torch's global).
     ``actor_scale``: the actor's last layer scaled by it (a residual design's start near zero);
-    ``action_penalty``: lambda of the actor loss's ``lambda mean ||a||^2``."""
+    ``action_penalty``: lambda of the actor loss's ``lambda mean ||a||^2``; ``critic_layer_norm``:
+    LayerNorm in every critic (RLPD); ``bc_alpha``: TD3+BC's normalised weight of the Q term."""
     actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint", seeds=seeds)
     if actor_scale != 1.0:
         scale_output_layer(actor, actor_scale)
-    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds)
-    global_critic = make_global_critic(env, hp.global_critic_hidden, seeds=seeds) if algo.twin_global_critic else None
-    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic, seeds=seeds) if algo.twin_local_critic else None
+    norm = {"seeds": seeds, "layer_norm": critic_layer_norm}
+    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic, **norm)
+    global_critic = make_global_critic(env, hp.global_critic_hidden, **norm) if algo.twin_global_critic else None
+    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic, **norm) if algo.twin_local_critic else None
     return MultiAgentDDPGLoss(
         actor,
         local_critic,
@@ -57,6 +61,7 @@ def build_loss(
         action_penalty=action_penalty,
         split=split,
         bc_weight=bc_weight,
+        bc_alpha=bc_alpha,
         n_step=hp.n_step,
         noise_generator=noise_generator,
     )

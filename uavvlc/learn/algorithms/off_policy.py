@@ -5,8 +5,9 @@ worth are in)."""
 
 from __future__ import annotations
 
+import torch
 from tensordict import TensorDictBase
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import LazyTensorStorage, ReplayBufferEnsemble, TensorDictReplayBuffer
 
 from uavvlc.learn.algorithms.base import Algorithm
 from uavvlc.learn.designs import demonstrations as demos
@@ -26,6 +27,12 @@ class OffPolicyAlgorithm(Algorithm):
         self.nstep = NStepReturns(hp.n_step, hp.gamma) if hp.n_step > 1 else None
         self.buffers = [self._replay(hp.buffer_size) for _ in range(self.seeds)]
         self.buffer = self.buffers[0]  # a single run's
+        # RLPD's symmetric sampling: the demonstrations in a replay of their own, half of every batch
+        # (a single run's: demonstrations run their seeds one after another)
+        self.demonstration_replay, self.sampled = None, self.buffer
+        if self.run.design.symmetric_sampling:
+            self.demonstration_replay = self._replay(max(1, self.run.design.demonstrations))
+            self.sampled = SymmetricReplay(self.buffer, self.demonstration_replay, hp.batch_size)
 
     def _replay(self, size: int) -> TensorDictReplayBuffer:
         return TensorDictReplayBuffer(storage=LazyTensorStorage(size, device=self.env.device))
@@ -58,7 +65,8 @@ class OffPolicyAlgorithm(Algorithm):
         demonstrator = demos.Demonstrator(self.env, self.split, design)
         data = demos.collect(self.env, demonstrator, design.demonstrations, design.demonstration_noise)
         stored = data if hp.n_step == 1 else NStepReturns(hp.n_step, hp.gamma)(data)
-        self.buffer.extend(stored.select(*self.in_keys).reshape(-1))
+        replay = self.buffer if self.demonstration_replay is None else self.demonstration_replay
+        replay.extend(stored.select(*self.in_keys).reshape(-1))
         return data
 
     def due_updates(self, progress, decisions_per_frame: int) -> int | None:
@@ -75,15 +83,44 @@ class OffPolicyAlgorithm(Algorithm):
     def replay_state(self) -> dict:
         """The checkpoint entries of the data: the replay (up to its filled length) and the n-step
         windows still pending."""
+        demonstrations = self.demonstration_replay
         return {
             "buffer": checkpoint.buffer_state(self.buffer),
             "nstep": None if self.nstep is None else self.nstep.state_dict(),
+            "demonstration_replay": None if demonstrations is None else checkpoint.buffer_state(demonstrations),
         }
 
     def load_replay_state(self, state: dict) -> None:
         checkpoint.load_buffer_state(self.buffer, state["buffer"])
         if self.nstep is not None:
             self.nstep.load_state_dict(state["nstep"])
+        if self.demonstration_replay is not None:
+            checkpoint.load_buffer_state(self.demonstration_replay, state["demonstration_replay"])
 
     def required_keys(self) -> list[str]:
-        return [*super().required_keys(), *(["nstep"] if self.nstep is not None else [])]
+        optional = {"nstep": self.nstep, "demonstration_replay": self.demonstration_replay}
+        return [*super().required_keys(), *(key for key, part in optional.items() if part is not None)]
+
+
+class SymmetricReplay:
+    """RLPD's symmetric sampling (Ball et al. 2023): every batch of ``batch_size`` half from the
+    learner's replay, half from the demonstrations'.
+
+    TorchRL's ``ReplayBufferEnsemble`` with ``sample_from_all`` draws half of a sample from each
+    buffer (``[2, size / 2]``); a sample of several batches at once (the updates of a frame) is
+    interleaved so that each of its ``batch_size`` slices holds half of each.
+    """
+
+    def __init__(self, learner: TensorDictReplayBuffer, demonstrations: TensorDictReplayBuffer, batch_size: int):
+        self.learner, self.batch_size = learner, batch_size
+        self.ensemble = ReplayBufferEnsemble(learner, demonstrations, sample_from_all=True)
+
+    def __len__(self) -> int:
+        return len(self.learner)  # what the learner has collected: when updates may start
+
+    def sample(self, size: int) -> TensorDictBase:
+        """``size`` transitions (a multiple of ``batch_size``), each batch half demonstrations (its second half)."""
+        batches = size // self.batch_size
+        halves = self.ensemble.sample(size).exclude("index")  # [2, size / 2]
+        halves = halves.reshape(2, batches, self.batch_size // 2)
+        return torch.cat(halves.unbind(0), dim=-1).reshape(size)

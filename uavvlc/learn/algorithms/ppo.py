@@ -54,7 +54,7 @@ class PpoFamily(Algorithm):
         actor = make_probabilistic_actor(self.env, hp.actor_hidden)
         if self.actor_scale != 1.0:  # a residual design's start near zero
             scale_output_layer(actor, self.actor_scale)
-        critic = make_v_critic(self.env, hp.local_critic_hidden, algo.centralised_critic)
+        critic = make_v_critic(self.env, hp.local_critic_hidden, algo.centralised_critic, self.critic_layer_norm)
         loss = ClipPPOLoss(
             actor_network=actor,
             critic_network=critic,

@@ -53,7 +53,9 @@ class SacFamily(OffPolicyAlgorithm):
         actor = make_probabilistic_actor(self.env, hp.actor_hidden)
         if self.actor_scale != 1.0:  # a residual design's start near zero
             scale_output_layer(actor, self.actor_scale)
-        critic = make_q_critic(self.env, hp.local_critic_hidden, algo.centralised_critic, self.split)
+        critic = make_q_critic(
+            self.env, hp.local_critic_hidden, algo.centralised_critic, self.split, self.critic_layer_norm
+        )
         loss = SACLoss(
             actor_network=actor,
             qvalue_network=critic,
@@ -101,7 +103,7 @@ class SacFamily(OffPolicyAlgorithm):
         if due < 1:
             return None, 0
         terms, done, size = None, 0, self.hp.batch_size
-        for batch in self.buffer.sample(due * size).split(size):
+        for batch in self.sampled.sample(due * size).split(size):
             if should_stop is not None and should_stop():
                 break
             terms = self.step(batch)

@@ -23,10 +23,10 @@ POSITIVE_TRAIN_INTEGERS = (
     "num_envs",
     "batch_size",
     "buffer_size",
-    "eval_every_frames",
+    "eval_every_decisions",
     "eval_envs",
     "final_eval_envs",
-    "checkpoint_every_frames",
+    "checkpoint_every_decisions",
 )
 MAX_UPDATES_PER_DECISION = 64  # a frame of 8 scenarios x 10 decisions then owes at most 5,120 updates
 LOGGERS = ("csv", "wandb", "tensorboard")
@@ -52,7 +52,7 @@ def validate_run(run: RunConfig) -> RunConfig:
         *_train_rules(run.train),
         *_logger_rules(run.logger),
         *_control_rules(run.control),
-        *_design_rules(run.design, run.control),
+        *_design_rules(run.design, run.control, run.train),
         *_seeds_rules(run),
     )
     for key, ok, allowed in rules:
@@ -183,7 +183,7 @@ def _control_rules(control: ControlConfig) -> list[tuple[str, bool, str]]:
     ]
 
 
-def _design_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[str, bool, str]]:
+def _design_rules(design: DesignConfig, control: ControlConfig, train: TrainConfig) -> list[tuple[str, bool, str]]:
     return [
         ("design.waypoint", design.waypoint in WAYPOINTS, f"one of {list(WAYPOINTS)}"),
         (
@@ -200,7 +200,30 @@ def _design_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[st
             design.bc_weight == 0 or design.demonstrations > 0,
             "0 unless design.demonstrations > 0 (the term clones the demonstrations)",
         ),
+        *_demonstration_rules(design, train),
         *_residual_rules(design),
+    ]
+
+
+def _demonstration_rules(design: DesignConfig, train: TrainConfig) -> list[tuple[str, bool, str]]:
+    alpha = design.bc_alpha
+    return [
+        ("design.bc_alpha", alpha is None or alpha > 0, "null or a number > 0 (TD3+BC: 2.5)"),
+        (
+            "design.bc_alpha",
+            alpha is None or design.bc_weight > 0,
+            "null unless design.bc_weight > 0 (it normalises the Q term against the cloning term)",
+        ),
+        (
+            "design.symmetric_sampling",
+            not design.symmetric_sampling or design.demonstrations > 0,
+            "false unless design.demonstrations > 0 (half of every batch comes from them)",
+        ),
+        (
+            "design.symmetric_sampling",
+            not design.symmetric_sampling or train.batch_size % 2 == 0,
+            f"false with an odd train.batch_size ({train.batch_size}: the batch is split in halves)",
+        ),
     ]
 
 

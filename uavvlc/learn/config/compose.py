@@ -15,7 +15,7 @@ def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
     if isinstance(cfg, RunConfig):
         run = cfg
     else:
-        node = OmegaConf.create(OmegaConf.to_container(OmegaConf.create(cfg)))
+        node = frames_to_decisions(OmegaConf.create(OmegaConf.to_container(OmegaConf.create(cfg))))
         schema = algo_schema(node)
         unknown = unknown_keys(node, _schema(schema))
         if unknown:
@@ -28,6 +28,24 @@ def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
         run = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(RunConfig), {"algo": algo}, node))
     run.scenario = ScenarioConfig.from_node(run.scenario)
     return validate_run(run)
+
+
+#: periods once counted in frames (before the schedule was counted in decisions), and their new keys
+FRAME_PERIODS = {"eval_every_frames": "eval_every_decisions", "checkpoint_every_frames": "checkpoint_every_decisions"}
+
+
+def frames_to_decisions(node: DictConfig) -> DictConfig:
+    """A config stored before the periods were counted in decisions (a checkpoint's, a run folder's):
+    each ``train.*_every_frames`` as its ``*_every_decisions``, ``frames x num_envs x decisions_per_frame``."""
+    train = node.get("train") or {}
+    if not any(key in train for key in FRAME_PERIODS):
+        return node
+    num_envs = train.get("num_envs", TrainConfig.num_envs)
+    per_frame = (node.get("scenario") or {}).get("decisions_per_frame", ScenarioConfig.decisions_per_frame)
+    for old, new in FRAME_PERIODS.items():
+        if old in train:
+            train[new] = train.pop(old) * num_envs * per_frame
+    return node
 
 
 def algo_schema(node: DictConfig) -> type[AlgoConfig]:

@@ -66,11 +66,13 @@ class TrainConfig:
     # c of c * mean(x^2) on the actors' pre-tanh outputs x, added to the actor loss (beyond SPEC 8;
     # 0: off). Saturated actions pass almost no gradient (docs/results/tuning/)
     actor_saturation_penalty: float = 0.0
-    eval_every_frames: int = 25  # frames (of N slots) of training between periodic evaluations
+    # decisions of training (summed over the B scenarios, as total_decisions) between periodic
+    # evaluations: the same number of evaluations whatever scenario.decisions_per_frame
+    eval_every_decisions: int = 2_000
     eval_envs: int = 8  # held-out scenarios of the periodic evaluations (whole episodes, [D14])
     final_eval_envs: int = 32  # held-out scenarios of the final evaluation and the references [D14]
     eval_seed: int = 10_000  # held-out seeds start here, far from the training seeds
-    checkpoint_every_frames: int = 20
+    checkpoint_every_decisions: int = 1_600  # decisions (as eval_every_decisions) between periodic checkpoints
     device: str = "cpu"
     # torch threads; 0 leaves torch's default (every core). One: a second thread hardly speeds up
     # this project's small ops, and one leaves a 2-core machine's second core to the evaluation worker
@@ -123,6 +125,15 @@ class DesignConfig:
     demonstrations: int = 0
     demonstration_noise: float = 0.3
     bc_weight: float = 0.0
+    # TD3+BC's normalised weight (Fujimoto and Gu 2021): the actor's Q term scaled by
+    # bc_alpha / mean|Q| (detached), so bc_weight weighs the cloning against a Q term of unit size; null: off
+    bc_alpha: float | None = None
+    # RLPD (Ball et al. 2023): the demonstrations' transitions in a replay of their own, every batch
+    # half from it and half from the learner's replay (TorchRL's ReplayBufferEnsemble, sample_from_all)
+    symmetric_sampling: bool = False
+    # LayerNorm (no affine part) after every hidden layer of the critics (RLPD: it bounds how far a
+    # critic extrapolates beyond the data's actions)
+    critic_layer_norm: bool = False
     # residual learning over a base controller (SPEC 8b, revision 5; Silver et al. 2018): "heuristic"
     # or "ceiling"; the agents' action a is a correction, the executed part clip(base + residual_scale a),
     # the base's action appended to the observation (uavvlc/learn/designs/residual.py)

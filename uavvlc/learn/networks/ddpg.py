@@ -50,10 +50,13 @@ class TwinJointValue(nn.Module):
     """The twin global critics: ``(obs, action) [..., F, *] -> [..., F, 2]``, twin k's value in
     channel k (one value of the joint input, repeated for every agent)."""
 
-    def __init__(self, n_agent_inputs: int, n_agents: int, num_cells: list[int], device=None, seeds: int = 1):
+    def __init__(
+        self, n_agent_inputs: int, n_agents: int, num_cells: list[int], device=None, seeds: int = 1, layer_norm=False
+    ):
         super().__init__()
         self.n_agents, self.seeds = n_agents, seeds
-        self.net = StackedMLP(n_agents * n_agent_inputs, 1, num_cells, 2 * seeds, device=device, seeds=seeds)
+        joint_in = n_agents * n_agent_inputs
+        self.net = StackedMLP(joint_in, 1, num_cells, 2 * seeds, device=device, seeds=seeds, layer_norm=layer_norm)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         batch, seeds = obs.shape[:-2], self.seeds
@@ -84,11 +87,13 @@ def make_actor(env, hidden: list[int], joint: bool, device=None, seeds: int = 1)
     return TensorDictSequential(body, squash).to(device)
 
 
-def make_local_critic(env, hidden: list[int], kind: str, device=None, seeds: int = 1) -> TensorDictModule:
+def make_local_critic(
+    env, hidden: list[int], kind: str, device=None, seeds: int = 1, layer_norm: bool = False
+) -> TensorDictModule:
     """Per-UAV ``Q_f``: decentralized (o_f, a_f), centralized (o, a), or joint (one team Q).
 
     The critics see the action as executed (``3 + 2M`` values per UAV), also under partial control
-    [D15], where the actors choose fewer.
+    [D15], where the actors choose fewer. ``layer_norm``: a LayerNorm before every hidden activation.
     """
     n_agents, obs_dim, _ = _sizes(env)
     act_dim = env.cfg.action_dim
@@ -101,14 +106,18 @@ def make_local_critic(env, hidden: list[int], kind: str, device=None, seeds: int
         num_cells=hidden,
         device=device or env.device,
         seeds=seeds,
+        layer_norm=layer_norm,
     )
     return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[LOCAL_Q])
 
 
-def make_global_critic(env, hidden: list[int], device=None, seeds: int = 1) -> TensorDictModule:
+def make_global_critic(
+    env, hidden: list[int], device=None, seeds: int = 1, layer_norm: bool = False
+) -> TensorDictModule:
     """The twin ``Q_G1, Q_G2(o, a)``, independently initialized, in one stacked module (the executed action)."""
     n_agents, obs_dim, _ = _sizes(env)
-    net = TwinJointValue(obs_dim + env.cfg.action_dim, n_agents, hidden, device=device or env.device, seeds=seeds)
+    inputs, device = obs_dim + env.cfg.action_dim, device or env.device
+    net = TwinJointValue(inputs, n_agents, hidden, device=device, seeds=seeds, layer_norm=layer_norm)
     return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[GLOBAL_Q])
 
 

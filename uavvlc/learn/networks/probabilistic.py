@@ -64,8 +64,11 @@ class ExecutedAction(nn.Module):
         return self.split.merge(heuristic, agents)
 
 
-def make_q_critic(env, hidden: list[int], centralised: bool, split: ControlSplit) -> TensorDictModule:
-    """SAC's ``Q_f`` on the observations and the executed action, writing ``("agents", "state_action_value")``."""
+def make_q_critic(
+    env, hidden: list[int], centralised: bool, split: ControlSplit, layer_norm: bool = False
+) -> TensorDictModule:
+    """SAC's ``Q_f`` on the observations and the executed action, writing ``("agents", "state_action_value")``;
+    ``layer_norm``: a LayerNorm before every hidden activation."""
     n_agents, obs_dim = env.full_observation_spec_unbatched[OBS].shape[-2:]
     net = MultiAgentStackedMLP(
         obs_dim + env.cfg.action_dim,
@@ -75,6 +78,7 @@ def make_q_critic(env, hidden: list[int], centralised: bool, split: ControlSplit
         share_params=False,
         num_cells=hidden,
         device=env.device,
+        layer_norm=layer_norm,
     )
     if split.full:
         return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[STATE_ACTION_VALUE])
@@ -84,10 +88,17 @@ def make_q_critic(env, hidden: list[int], centralised: bool, split: ControlSplit
     )
 
 
-def make_v_critic(env, hidden: list[int], centralised: bool) -> TensorDictModule:
-    """PPO's ``V_f`` on the observations, writing ``("agents", "state_value")``."""
+def make_v_critic(env, hidden: list[int], centralised: bool, layer_norm: bool = False) -> TensorDictModule:
+    """PPO's ``V_f`` on the observations, writing ``("agents", "state_value")``; ``layer_norm`` as above."""
     n_agents, obs_dim = env.full_observation_spec_unbatched[OBS].shape[-2:]
     net = MultiAgentStackedMLP(
-        obs_dim, 1, n_agents, centralized=centralised, share_params=False, num_cells=hidden, device=env.device
+        obs_dim,
+        1,
+        n_agents,
+        centralized=centralised,
+        share_params=False,
+        num_cells=hidden,
+        device=env.device,
+        layer_norm=layer_norm,
     )
     return TensorDictModule(net, in_keys=[OBS], out_keys=[STATE_VALUE])

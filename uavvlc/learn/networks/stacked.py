@@ -41,6 +41,7 @@ class StackedMLP(nn.Module):
         device=None,
         dtype=None,
         seeds: int = 1,
+        layer_norm: bool = False,
     ):
         super().__init__()
         if seeds < 1 or members % seeds:
@@ -48,6 +49,9 @@ class StackedMLP(nn.Module):
         sizes = [in_features, *num_cells, out_features]
         self.members, self.seeds = members, seeds
         self.num_layers = len(sizes) - 1
+        # LayerNorm without an affine part before every hidden activation (RLPD's critics; the next
+        # layer's weights can take over a scale and shift): TorchRL's MLP with norm_class=nn.LayerNorm
+        self.layer_norm = layer_norm
         # one attribute per tensor (weight0, bias0, ...): fetching them is a dict lookup, where an
         # nn.ParameterList costs about 5 us per element and call, a tenth of a small layer's matmul
         self.parameter_names = tuple((f"weight{i}", f"bias{i}") for i in range(self.num_layers))
@@ -89,8 +93,14 @@ class StackedMLP(nn.Module):
                 weight, bias = weight.detach(), bias.detach()
             x = torch.baddbmm(bias, x, weight)
             if i < last:
-                x = torch.relu(x) if self.plain_relu else self.activation(x)
+                x = self.hidden_activation(x)
         return x
+
+    def hidden_activation(self, x: torch.Tensor) -> torch.Tensor:
+        """What follows a hidden layer's product: the LayerNorm (if any), then the activation."""
+        if self.layer_norm:
+            x = nn.functional.layer_norm(x, x.shape[-1:])
+        return torch.relu(x) if self.plain_relu else self.activation(x)
 
     def member(self, x: torch.Tensor, index: int, detach: bool = False) -> torch.Tensor:
         """Member ``index`` alone on ``[..., in]`` -> ``[..., out]`` (plain matmuls).
@@ -105,7 +115,7 @@ class StackedMLP(nn.Module):
                 weight, bias = weight.detach(), bias.detach()
             x = torch.addmm(bias, x, weight)
             if i < self.num_layers - 1:
-                x = torch.relu(x) if self.plain_relu else self.activation(x)
+                x = self.hidden_activation(x)
         return x.view(*shape, -1)
 
     def member_of_each_seed(self, x: torch.Tensor, index: int, detach: bool = False) -> torch.Tensor:
@@ -138,6 +148,7 @@ class MultiAgentStackedMLP(nn.Module):
         activation_class: type[nn.Module] = nn.ReLU,
         device=None,
         seeds: int = 1,
+        layer_norm: bool = False,
     ):
         super().__init__()
         self.n_agents, self.centralized, self.share_params = n_agents, centralized, share_params
@@ -145,7 +156,14 @@ class MultiAgentStackedMLP(nn.Module):
         in_features = n_agent_inputs * n_agents if centralized else n_agent_inputs
         members = seeds * (1 if share_params else n_agents)
         self.net = StackedMLP(
-            in_features, n_agent_outputs, num_cells, members, activation_class, device=device, seeds=seeds
+            in_features,
+            n_agent_outputs,
+            num_cells,
+            members,
+            activation_class,
+            device=device,
+            seeds=seeds,
+            layer_norm=layer_norm,
         )
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:

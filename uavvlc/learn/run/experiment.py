@@ -1,7 +1,7 @@
 """One training run (SPEC 8): an :class:`Experiment` built from a run config, then :meth:`fit`.
 
 The loop reads top to bottom: collect one frame (K decisions of every scenario), store it,
-update, log the frame's row, evaluate every ``eval_every_frames``, checkpoint, and honour a
+update, log the frame's row, evaluate every ``eval_every_decisions``, checkpoint, and honour a
 signal; at the end, the whole-episode evaluation of the learned policy and of the references
 ([D14]) and ``summary.json``. The parts are built by small ``_setup_*`` methods (as BenchMARL's
 ``Experiment``); :meth:`state_dict` is the checkpoint and :meth:`load_state_dict` the resume.
@@ -511,11 +511,15 @@ class Experiment:
 
     def _evaluates(self, frame: int) -> bool:
         """Whether a periodic evaluation follows ``frame``."""
-        return frame % self.run.train.eval_every_frames == 0 or frame == self.total_frames
+        return self._reaches(frame, self.run.train.eval_every_decisions) or frame == self.total_frames
+
+    def _reaches(self, frame: int, every: int) -> bool:
+        """Whether ``frame``'s decisions reach a multiple of ``every`` (decisions summed over the scenarios)."""
+        return frame * self.decisions_per_frame // every > (frame - 1) * self.decisions_per_frame // every
 
     def _stops(self) -> bool:
         """A periodic checkpoint when due; whether the run stops here (a signal, or stop_after_frames)."""
-        if self.progress.frame % self.run.train.checkpoint_every_frames == 0:
+        if self._reaches(self.progress.frame, self.run.train.checkpoint_every_decisions):
             self.save("last.pt")
         if self.signals.stop_requested:
             self.stopped_by = self.signals.received
