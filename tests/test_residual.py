@@ -41,8 +41,9 @@ def rewards(env, policy, steps=12) -> torch.Tensor:
             lambda env: HeuristicPolicy(env, coverage_margin=5.0),
         ),
         (["design.residual=ceiling"], CeilingPolicy),
+        (["design.residual=heuristic", "design.residual_motion=target"], HeuristicPolicy),
     ],
-    ids=["heuristic-5m", "ceiling"],
+    ids=["heuristic-5m", "ceiling", "heuristic-target"],
 )
 def test_a_zero_residual_flies_the_base_exactly(overrides, base):
     run = run_for(*overrides)
@@ -73,9 +74,34 @@ def test_the_executed_part_is_the_base_plus_the_scaled_correction_clipped():
         torch.testing.assert_close(nxt.get(key), nxt_plain.get(key))
 
 
+def test_a_target_residual_moves_the_heuristics_hover_target_flown_by_its_controller():
+    run = run_for("design.residual=heuristic", "design.residual_motion=target", "design.residual_target_range=4")
+    env, plain = make_env(run, 3, seed=5), plain_env(run)
+    heuristic = HeuristicPolicy(plain)
+    td, td_plain = env.reset(), plain.reset()
+    correction = torch.linspace(-0.5, 0.5, 3 * run.scenario.num_uavs * run.scenario.action_dim)
+    correction = correction.reshape(3, run.scenario.num_uavs, -1)
+    nxt = env.step(td.set(ACTION, correction)).get("next")
+    state = td_plain.get("state")
+    target = heuristic.cluster_targets(state.get("uav_position"), state.get("user_position"))
+    target = target + 4.0 * correction[..., :3]  # inside the disk and the altitude range here
+    assert bool((target[..., 2] > run.scenario.altitude_min).all())
+    executed = (heuristic.action(td_plain) + 0.3 * correction).clamp(-1, 1)
+    executed[..., :3] = heuristic.fly_to(target, state.get("uav_position"), state.get("uav_velocity"))
+    nxt_plain = plain.step(td_plain.set(ACTION, executed)).get("next")
+    for key in (("agents", "reward"), ("state", "uav_position"), ("state", "uav_velocity")):
+        torch.testing.assert_close(nxt.get(key), nxt_plain.get(key))
+
+
 @pytest.mark.parametrize(
     "overrides,named",
     [
+        (["design.residual=ceiling", "design.residual_motion=target"], "design.residual_motion"),
+        (
+            ["design.residual=heuristic", "design.residual_motion=target", "control.motion=heuristic"],
+            "design.residual_motion",
+        ),
+        (["design.residual=heuristic", "design.residual_motion=waypoint"], "design.residual_motion"),
         (["design.residual=heuristic", "design.waypoint=users"], "design.residual"),
         (["design.residual=ceiling", "design.residual_base_margin=5"], "design.residual_base_margin"),
         (["design.residual=base"], "design.residual"),

@@ -9,6 +9,7 @@ from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
 from uavvlc.learn.config.schema import (
     ALGORITHMS,
     RESIDUAL_BASES,
+    RESIDUAL_MOTIONS,
     WAYPOINTS,
     AlgoConfig,
     ControlConfig,
@@ -201,7 +202,7 @@ def _design_rules(design: DesignConfig, control: ControlConfig, train: TrainConf
             "0 unless design.demonstrations > 0 (the term clones the demonstrations)",
         ),
         *_demonstration_rules(design, train),
-        *_residual_rules(design),
+        *_residual_rules(design, control),
     ]
 
 
@@ -227,7 +228,7 @@ def _demonstration_rules(design: DesignConfig, train: TrainConfig) -> list[tuple
     ]
 
 
-def _residual_rules(design: DesignConfig) -> list[tuple[str, bool, str]]:
+def _residual_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[str, bool, str]]:
     margin = design.residual_base_margin
     return [
         ("design.residual", design.residual in RESIDUAL_BASES, f"one of {list(RESIDUAL_BASES)}"),
@@ -243,6 +244,18 @@ def _residual_rules(design: DesignConfig) -> list[tuple[str, bool, str]]:
             margin is None or design.residual == "heuristic",
             "null unless design.residual='heuristic' (the margin is the heuristic base's)",
         ),
+        ("design.residual_motion", design.residual_motion in RESIDUAL_MOTIONS, f"one of {list(RESIDUAL_MOTIONS)}"),
+        (
+            "design.residual_motion",
+            design.residual_motion == "command" or design.residual == "heuristic",
+            "'command' unless design.residual='heuristic' (the target is the heuristic's)",
+        ),
+        (
+            "design.residual_motion",
+            design.residual_motion == "command" or control.motion == "agents",
+            "'command' when control.motion='heuristic' (the agents do not choose the motion)",
+        ),
+        ("design.residual_target_range", design.residual_target_range > 0, "a number > 0 (m per unit)"),
         ("design.residual_init", design.residual_init > 0, "a number > 0 (1: the networks' own initialization)"),
         ("design.critic_burn_in", design.critic_burn_in >= 0, "an integer >= 0 (0: none)"),
         ("design.action_penalty", design.action_penalty >= 0, "a number >= 0 (0: none)"),

@@ -103,6 +103,7 @@ class ControlConfig:
 
 WAYPOINTS = ("none", "uav", "users", "cone")
 RESIDUAL_BASES = ("none", "heuristic", "ceiling")
+RESIDUAL_MOTIONS = ("command", "target")
 
 
 @dataclass
@@ -140,6 +141,10 @@ class DesignConfig:
     residual: str = "none"
     residual_scale: float = 0.3  # beta of clip(base + beta a)
     residual_base_margin: float | None = None  # the heuristic base's coverage margin (m); None: its own
+    # what the motion correction changes: "command" (the base's acceleration command, as the
+    # allocation's) or "target" (the heuristic's hover target, residual_target_range m a unit, flown by its controller)
+    residual_motion: str = "command"
+    residual_target_range: float = 5.0
     # the safeguards of residual learning (any design, any family that has the term):
     residual_init: float = 0.01  # with a residual: the actors' last layer scaled by this at the start (near 0)
     critic_burn_in: int = 0  # updates of the critics alone, the actors frozen, before the actors learn

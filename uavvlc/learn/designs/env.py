@@ -60,7 +60,14 @@ def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
         transforms.append(HeuristicControl(env, split))
     if design.residual != "none":  # last: its inverse turns the agents' correction into their part first
         transforms.append(
-            ResidualControl(env, split, design.residual, design.residual_scale, design.residual_base_margin)
+            ResidualControl(
+                env,
+                split,
+                design.residual,
+                design.residual_scale,
+                design.residual_base_margin,
+                target_range=design.residual_target_range if design.residual_motion == "target" else None,
+            )
         )
     if not transforms:
         return env

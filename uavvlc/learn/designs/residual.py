@@ -10,6 +10,12 @@ the observation, so the actors and the critics see it; before a step the agents'
 zero residual flies the base exactly. The safeguards that keep the start at the base (the actors'
 last layer scaled by ``design.residual_init``, critic burn-in, an action penalty) are the
 algorithms' (:mod:`uavvlc.learn.algorithms`). The env stays the physics.
+
+``design.residual_motion="target"`` (over the heuristic, its motion the agents'): the motion
+correction moves what the heuristic decides rather than its command: the hover target becomes the
+heuristic's (its cluster's centroid at its covering altitude) plus ``residual_target_range`` m per
+unit of the correction, flown by the heuristic's own controller; the allocation's correction is
+added as above. A zero residual still flies the heuristic exactly.
 """
 
 from __future__ import annotations
@@ -37,10 +43,15 @@ def base_controller(env, base: str, margin: float | None):
 class ResidualControl(Transform):
     """The agents' action as a correction to a base controller's; see the module docstring."""
 
-    def __init__(self, env, split, base: str, scale: float, margin: float | None = None):
+    def __init__(
+        self, env, split, base: str, scale: float, margin: float | None = None, target_range: float | None = None
+    ):
         super().__init__()
         self.split, self.scale = split, float(scale)
         self.base = base_controller(env, base, margin)
+        # residual_motion="target": metres of the hover target per unit of the motion correction
+        self.target_range = None if target_range is None else float(target_range)
+        self.cfg = env.cfg
 
     def base_part(self, tensordict: TensorDictBase):
         """The base's decision for the state of ``tensordict``, in the agents' part ``[B, F, agent_dim]``."""
@@ -58,7 +69,26 @@ class ResidualControl(Transform):
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         residual = tensordict.get(ACTION)
         executed = (tensordict.get(BASE_ACTION) + self.scale * residual).clamp(ACTION_LOW, ACTION_HIGH)
+        if self.target_range is not None:  # the motion part (the agents' first three) flies a moved target
+            motion = self.target_motion(tensordict, residual[..., :3]).to(executed.dtype)
+            executed = torch.cat([motion, executed[..., 3:]], dim=-1)
         return tensordict.set(ACTION, executed)
+
+    def target_motion(self, tensordict: TensorDictBase, correction: torch.Tensor) -> torch.Tensor:
+        """The heuristic's command toward its hover target moved by ``target_range * correction``
+        (horizontally inside the disk, the altitude in its range: a target the UAV can hover at)."""
+        cfg, heuristic = self.cfg, self.base
+        uav, users = tensordict.get(("state", "uav_position")), tensordict.get(("state", "user_position"))
+        target = heuristic.cluster_targets(uav, users) + self.target_range * correction
+        centre = target.new_tensor([cfg.area_center_x, cfg.area_center_y])
+        offset = target[..., :2] - centre
+        distance = offset.norm(dim=-1, keepdim=True)
+        on_rim = centre + offset * (cfg.area_radius / distance.clamp_min(1e-9))
+        horizontal = torch.where(distance > cfg.area_radius, on_rim, target[..., :2])  # exact inside
+        altitude = target[..., 2:].clamp(cfg.altitude_min, cfg.altitude_max)
+        return heuristic.fly_to(
+            torch.cat([horizontal, altitude], dim=-1), uav, tensordict.get(("state", "uav_velocity"))
+        )
 
     def transform_observation_spec(self, observation_spec):
         leaf = observation_spec[OBSERVATION]
