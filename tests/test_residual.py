@@ -219,3 +219,15 @@ def deterministic_actions_on(algorithm, batch) -> torch.Tensor:
 
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         return algorithm.actor(batch.select(("agents", "observation")).clone()).get(ACTION)
+
+
+def test_the_reports_trajectories_fly_a_design_run_in_its_own_env(tmp_path):
+    """E7's rollout of a checkpoint: the learned policy in the env it was trained in (here a residual
+    over the heuristic with a near-zero correction: close to the heuristic's own tracks)."""
+    from uavvlc.report.figures import rollout_trajectories
+
+    train(compose_run("design.residual=heuristic", "train.total_decisions=160"), tmp_path)
+    traj = rollout_trajectories(tmp_path / "checkpoints" / "final.pt", frames=3)
+    assert traj["uav"].shape == traj["heuristic_uav"].shape == (31, 3, 3)  # 3 frames of 10 decisions
+    assert abs(traj["uav"] - traj["heuristic_uav"]).max() < 0.5  # m: the correction starts near 0
+    assert abs(traj["uav"] - traj["heuristic_uav"]).max() > 0.0

@@ -269,6 +269,8 @@ def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
     ``frames`` defaults to one episode (at most ``TRAJECTORY_DECISIONS`` decisions); it is capped
     at one episode, so that no reset breaks the tracks.
     """
+    from uavvlc.env import UavVlcEnv
+    from uavvlc.learn.designs.env import make_env
     from uavvlc.learn.evaluation.episodes import make_policy
     from uavvlc.learn.evaluation.trained import load_policy
 
@@ -278,8 +280,11 @@ def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
     frames = max(1, min(frames, run.scenario.frames_per_episode))  # one episode: no reset jump
     steps = frames * run.scenario.decisions_per_frame
     seed = run.train.eval_seed
-    learned = _rollout(run.scenario, seed, steps, lambda env: actor)
-    heuristic = _rollout(run.scenario, seed, steps, lambda env: make_policy("heuristic", env, seed=seed))
+    # the learned policy acts in the env it was trained in (its partial control and designs: a
+    # residual, a waypoint, relative features); the heuristic in the plain one. Same scenario.
+    learned = _rollout(make_env(run, batch_size=1, seed=seed), steps, lambda env: actor)
+    plain = UavVlcEnv(run.scenario, batch_size=1, seed=seed)
+    heuristic = _rollout(plain, steps, lambda env: make_policy("heuristic", env, seed=seed))
     return {
         "uav": learned["uav"],
         "user": learned["user"],
@@ -291,14 +296,11 @@ def rollout_trajectories(checkpoint: Path, frames: int | None = None) -> dict:
     }
 
 
-def _rollout(scenario, seed: int, steps: int, policy_for) -> dict[str, np.ndarray]:
-    """``[steps + 1, n, 3]`` tracks of a deterministic rollout on one scenario from ``seed``."""
+def _rollout(env, steps: int, policy_for) -> dict[str, np.ndarray]:
+    """``[steps + 1, n, 3]`` tracks of a deterministic rollout of ``env`` (one scenario)."""
     import torch
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from uavvlc.env import UavVlcEnv
-
-    env = UavVlcEnv(scenario, batch_size=1, seed=seed)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         data = env.rollout(steps, policy_for(env), break_when_any_done=False)
 
