@@ -123,7 +123,8 @@ def make_policy(spec: str, env, seed: int = 0):
             f"policy={spec}: its actors choose {chooses} values per UAV (control.motion={run.control.motion}, "
             f"control.allocation={run.control.allocation}); this env takes {acts}"
         )
-    return actor
+    # trained in another scenario.dtype than this env's: evaluated in the env's (its weights cast)
+    return actor.to(getattr(torch, env.cfg.dtype))
 
 
 def load_checkpoint_policy(spec: str, device: str = "cpu"):

@@ -43,7 +43,7 @@ import time
 
 import torch
 
-from uavvlc.learn.algorithms import algorithm_class
+from uavvlc.learn.algorithms import make_actor
 from uavvlc.learn.config import RunConfig, control_split
 from uavvlc.learn.designs.env import make_env
 from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate, evaluate_seeds
@@ -249,7 +249,7 @@ def serve(run: RunConfig, seeds: int, requests: queue.Queue, out) -> None:
     as it is asked for (those first), until the requests end."""
     split = control_split(run.control, run.scenario)
     references_env, env = reference_env(run), periodic_env(run, seeds)
-    actor = algorithm_class(run).make_actor(run, env, seeds=seeds)
+    actor = make_actor(run, env, seeds=seeds)
     send(out, ("begun",))
     owed, references = list(REFERENCE_POLICIES), {}
     while True:
