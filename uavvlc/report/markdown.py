@@ -74,7 +74,8 @@ DEFINITIONS = f"""\
 - **Job status.** *ok*: the folder has `summary.json` and the run reached its planned frames
   (`train.total_decisions // (train.num_envs * scenario.decisions_per_frame)`); *incomplete*: a
   `summary.json` of a run stopped early (signal; its checkpoint is `last.pt`), or stopped during
-  its final evaluation (`final.pt` whole, no evaluation); *failed*: a folder with content but no
+  its final evaluation (`final.pt` whole, no evaluation); *untrained*: a run that did no update
+  (`updates` 0: its final evaluation is of the policy as initialized); *failed*: a folder with content but no
   `summary.json` (the last line of `error.txt` is shown; a job still running looks the same), or a
   summary whose `error` says what ended the run (non-finite numbers); *malformed*: a file the
   report cannot read exactly (a `metrics.csv` row cut short or with a wrong number of cells, a

@@ -80,7 +80,7 @@ def _ignored(key: str) -> bool:
 @dataclass
 class Job:
     path: Path
-    status: str  # ok | incomplete | failed | malformed | not started
+    status: str  # ok | incomplete | untrained | failed | malformed | not started
     note: str = ""
     overrides: list[str] | None = None
     overrides_from: str = ""
@@ -344,6 +344,8 @@ def _status_of(summary: dict, curves: dict, config: dict | None) -> tuple[str, s
             stop = summary["stopped_by"]
             return "incomplete", f"stopped by {stop} during the final evaluation ({summary['checkpoint']} is whole)"
         raise MalformedFile("summary.json: final_eval is null in a run that was not stopped")
+    if summary.get("trained") is False or summary.get("updates") == 0:  # its evaluation is not a learner's
+        return "untrained", "0 updates: its final evaluation is of the policy as initialized"
     # the primary metric, which every table, claim and the ladder read (a run's other metrics may
     # be absent: each table then counts the runs that have it)
     needed = [key for key in ("reward", "steady_reward") if key not in summary["final_eval"]]

@@ -28,6 +28,7 @@ from uavvlc.learn.config.schema import (
     RunConfig,
     TrainConfig,
     register_configs,
+    run_frames,
     short_dirname,
 )
 
@@ -60,6 +61,7 @@ __all__ = [
     "load_group_option",
     "not_batched",
     "register_configs",
+    "run_frames",
     "short_dirname",
     "validate_run",
 ]

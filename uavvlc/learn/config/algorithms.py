@@ -9,11 +9,12 @@ reads is in docs/algorithms.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from omegaconf import MISSING
 
-from uavvlc.learn.config.schema import AlgoConfig, RunConfig
+from uavvlc.learn.config.schema import AlgoConfig, RunConfig, run_frames
 
 CRITICS = ("decentralized", "centralized", "joint")
 
@@ -44,6 +45,7 @@ class DdpgConfig(AlgoConfig):
             ("algo.policy_delay", self.policy_delay >= 1, "an integer >= 1"),
             ("algo.target_noise", self.target_noise >= 0, "a number >= 0"),
             ("algo.target_noise_clip", self.target_noise_clip >= 0, "a number >= 0"),
+            *replay_rules(run),
         ]
 
 
@@ -69,6 +71,7 @@ class SacConfig(AlgoConfig):
             ("algo.lr_alpha", self.lr_alpha > 0, "a number > 0"),
             ("algo.max_grad_norm", self.max_grad_norm > 0, "a number > 0"),
             *not_done_by(self, run, ("design.bc_weight", "train.actor_saturation_penalty")),
+            *replay_rules(run),
         ]
 
 
@@ -98,8 +101,7 @@ class PpoConfig(AlgoConfig):
             "design.critic_burn_in",
             "design.jump_start",
         )
-        hp = run.train
-        frames = hp.total_decisions // (hp.num_envs * run.scenario.decisions_per_frame)
+        frames = run_frames(run)
         return [
             (
                 "algo.rollout_frames",
@@ -138,3 +140,49 @@ def not_done_by(algo: AlgoConfig, run: RunConfig, keys: tuple[str, ...]) -> list
             (key, not value, f"0 or false (off) with algo={algo.name} (the {algo.family} family has no such term)")
         )
     return rules
+
+
+def replay_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
+    """An off-policy run must do an update: its updates wait until ``train.init_random_decisions``
+    are in and the replay holds a batch (``train.batch_size``; the demonstrations count), then a
+    frame owes ``train.updates_per_decision`` of its decisions; with ``design.critic_burn_in`` the
+    actors learn only after that many. Refused here when the run's decisions cannot get there
+    (the n-step windows, ``train.n_step - 1`` decisions late, can still leave it untrained: its
+    summary then says so)."""
+    hp, frames = run.train, run_frames(run)
+    per_frame = hp.num_envs * run.scenario.decisions_per_frame
+    if frames < 1:  # train.total_decisions or train.num_envs not positive: refused by their own rules
+        return []
+    decisions, demonstrations = frames * per_frame, run.design.demonstrations
+    first = max(
+        1, math.ceil(hp.init_random_decisions / per_frame), math.ceil((hp.batch_size - demonstrations) / per_frame)
+    )
+    updates = int(max(0, frames - first + 1) * hp.updates_per_decision * per_frame)
+    collected = (
+        f"the {decisions} decisions the run collects (train.total_decisions={hp.total_decisions}: {frames} frame(s) "
+        f"of train.num_envs={hp.num_envs} x scenario.decisions_per_frame={run.scenario.decisions_per_frame})"
+    )
+    demos = f" + design.demonstrations={demonstrations}" if demonstrations else ""
+    trainable = first <= frames
+    return [
+        (
+            "train.init_random_decisions",
+            hp.init_random_decisions <= decisions,
+            f"at most {collected}: no update comes before them",
+        ),
+        (
+            "train.batch_size",
+            hp.batch_size <= decisions + demonstrations,
+            f"at most {collected}{demos}: an update draws a batch from the replay",
+        ),
+        (
+            "train.updates_per_decision",
+            not trainable or updates >= 1,
+            f"a number giving at least one update (the run owes {updates} in {frames - first + 1} frame(s) of updates)",
+        ),
+        (
+            "design.critic_burn_in",
+            not trainable or updates < 1 or run.design.critic_burn_in < updates,
+            f"fewer than the run's {updates} updates (the actors learn only after the burn-in)",
+        ),
+    ]

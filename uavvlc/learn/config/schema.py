@@ -156,6 +156,13 @@ class RunConfig:
     progress: bool = True
 
 
+def run_frames(run: RunConfig) -> int:
+    """The frames a run trains: ``train.total_decisions`` in frames of ``train.num_envs`` scenarios x
+    ``scenario.decisions_per_frame`` decisions, at least one (0: those keys are not positive)."""
+    per_frame = run.train.num_envs * run.scenario.decisions_per_frame
+    return max(1, run.train.total_decisions // per_frame) if per_frame > 0 else 0
+
+
 def short_dirname(text: str, limit: int = 100) -> str:
     """A folder name from ``hydra.job.override_dirname``, cut (with a hash) to stay under file-name limits."""
     if len(text) <= limit:

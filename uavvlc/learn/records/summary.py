@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# the label of the final evaluation of a run that did no update (never "learned")
+UNTRAINED = "untrained (0 updates: the policy as initialized)"
+
 
 def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
     """Mean of ``key`` over the first (or last) 10% of the rows, at least one row."""
@@ -32,6 +35,7 @@ def run_summary(
         "frames": len(rows),
         "decisions": last.get("decisions", 0),
         "updates": last.get("updates", 0),
+        "trained": last.get("updates", 0) > 0,  # false: its final evaluation is of the untrained policy
         "first_frames_reward": window_mean(rows, "train/reward", first=True),
         "last_frames_reward": window_mean(rows, "train/reward", first=False),
         "final_eval": evaluations.get("final"),
@@ -63,7 +67,7 @@ def summary_line(summary: dict) -> str:
         return line + f"; stopped by {summary.get('stopped_by')} {when} the final evaluation"
     parts = []
     for label, key in (
-        ("learned", "final_eval"),
+        ("learned" if summary.get("trained", True) else UNTRAINED, "final_eval"),
         ("heuristic", "heuristic_policy_eval"),
         ("ceiling", "ceiling_policy_eval"),
         ("random", "random_policy_eval"),

@@ -31,7 +31,7 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 
 from uavvlc.learn.algorithms import NonFiniteLoss, make_algorithm
-from uavvlc.learn.config import RunConfig, control_split
+from uavvlc.learn.config import RunConfig, control_split, run_frames
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
 from uavvlc.learn.designs.jump_start import JumpStart
@@ -144,7 +144,7 @@ class Experiment:
         if hp.threads:
             torch.set_num_threads(hp.threads)
         self.decisions_per_frame = hp.num_envs * run.scenario.decisions_per_frame  # one collector batch
-        self.total_frames = max(1, hp.total_decisions // self.decisions_per_frame)
+        self.total_frames = run_frames(run)
         self.anneal_frames = max(1, int(hp.exploration_anneal_fraction * self.total_frames))
         self.progress = Progress()
 
