@@ -11,6 +11,7 @@ run folder under a race, every end leaves its summary. Each numbered case of the
    last whole checkpoint.
 """
 
+import errno
 import json
 import sys
 
@@ -21,6 +22,8 @@ from test_reliability import TINY, compose_run, run_cli
 from uavvlc.evaluate import run_evaluation
 from uavvlc.learn.records import checkpoint
 from uavvlc.train import main, train
+
+QUICK = [*TINY, "train.evaluation_worker=false"]  # no worker process to start: faster
 
 
 def evaluate_config(policy, *overrides):
@@ -84,3 +87,99 @@ def test_a_run_that_did_no_update_is_summarized_and_printed_as_untrained(tmp_pat
     assert "untrained (0 updates" in line and "learned" not in line
     job = load_job(tmp_path)
     assert job.status == "untrained" and not job.ok
+
+
+def test_an_unexpected_failure_leaves_error_txt_and_a_summary(tmp_path, monkeypatch):
+    from uavvlc.learn.algorithms.ddpg_update import Updater
+    from uavvlc.report.sweep import load_job
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_fail(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 15:  # after the first checkpoint (frame 4: 12 updates): a bug, not bad input
+            raise RuntimeError("Input dtypes must be the same")
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_fail)
+    message = run_cli("train", monkeypatch, *QUICK, f"hydra.run.dir={tmp_path}")
+    assert message == f"RuntimeError: Input dtypes must be the same (the traceback: {tmp_path / 'error.txt'})"
+    assert "Traceback" in (tmp_path / "error.txt").read_text()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["error"] == "RuntimeError: Input dtypes must be the same"
+    assert summary["checkpoint"].endswith("last.pt") and summary["final_eval"] is None
+    assert load_job(tmp_path).status == "failed"
+
+
+# 9, 10 --------------------------------------------------------------------------------------
+def refuse_writes(monkeypatch, module, name, err, after=0, only=None):
+    """``module.name`` (a writing function) raising ``err`` after ``after`` calls (``only``: calls
+    with an argument that is a path ending in it)."""
+    original, calls = getattr(module, name), {"n": 0}
+
+    def refusing(*args, **kwargs):
+        if only is None or any(str(arg).endswith(only) for arg in [*args, *kwargs.values()]):
+            calls["n"] += 1
+            if calls["n"] > after:
+                raise err
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, refusing)
+
+
+def test_a_checkpoints_folder_turned_read_only_ends_with_a_summary_and_the_last_checkpoint(tmp_path, monkeypatch):
+    # as root a chmod refuses nothing: the folder's refusal, where a save meets it first (its temporary)
+    denied = PermissionError(errno.EACCES, "Permission denied")
+    refuse_writes(monkeypatch, checkpoint.tempfile, "mkstemp", denied, after=1, only="/checkpoints")
+    message = run_cli("train", monkeypatch, *QUICK, f"hydra.run.dir={tmp_path}")
+    last = tmp_path / "checkpoints" / "last.pt"
+    assert message == (
+        f"could not write {last}: Permission denied; the last whole checkpoint: {last}"  # frame 8's refused, 4's kept
+    )
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["error"] == message and summary["checkpoint"] == str(last) and summary["frames"] == 8
+    assert checkpoint.load(last)["progress"]["frame"] == 4  # whole
+    assert sorted(p.name for p in last.parent.iterdir()) == ["last.pt"]  # no temporary left
+
+
+def test_a_full_disk_ends_with_a_summary_or_a_line_naming_the_paths(tmp_path, monkeypatch):
+    full = OSError(errno.ENOSPC, "No space left on device")
+    refuse_writes(monkeypatch, checkpoint.torch, "save", full, after=1)  # the second checkpoint
+    message = run_cli("train", monkeypatch, *QUICK, f"hydra.run.dir={tmp_path / 'a'}")
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert message.startswith(f"could not write {tmp_path / 'a' / 'checkpoints' / 'last.pt'}: No space left")
+    assert summary["error"] == message and checkpoint.load(summary["checkpoint"])["progress"]["frame"] == 4
+    # the summary refused too: the line names both, the checkpoint is whole
+    from uavvlc.learn.records import run_folder
+
+    monkeypatch.undo()
+    refuse_writes(monkeypatch, checkpoint.torch, "save", full, after=1)
+    refuse_writes(monkeypatch, run_folder.tempfile, "mkstemp", full, only=".summary.json.")
+    message = run_cli("train", monkeypatch, *QUICK, f"hydra.run.dir={tmp_path / 'b'}")
+    assert f"could not write {tmp_path / 'b' / 'summary.json'}: No space left on device" in message
+    assert "the last whole checkpoint" in message and "\n" not in message
+    assert not (tmp_path / "b" / "summary.json").exists()
+    assert checkpoint.load(tmp_path / "b" / "checkpoints" / "last.pt")["progress"]["frame"] == 4
+
+
+def test_a_refused_metrics_row_leaves_whole_rows(tmp_path, monkeypatch):
+    from uavvlc.learn.records import metrics
+    from uavvlc.learn.records.run_folder import RecordWriteError
+
+    table = metrics.CsvTable(tmp_path / "metrics.csv")
+    table.append({"frame": 1, "x": 0.5})
+    before = (tmp_path / "metrics.csv").read_text()
+
+    class FullDisk:  # half a row written, then the disk is full
+        def __init__(self, handle, fieldnames):
+            self.handle = handle
+
+        def writerow(self, row):
+            self.handle.write("2,0.")
+            self.handle.flush()
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(metrics.csv, "DictWriter", FullDisk)
+    with pytest.raises(RecordWriteError, match="metrics.csv: No space left on device"):
+        table.append({"frame": 2, "x": 0.25})
+    assert (tmp_path / "metrics.csv").read_text() == before

@@ -22,6 +22,7 @@ from uavvlc.learn.records import checkpoint
 from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config
 from uavvlc.learn.records.dashboard import check_logger_available
 from uavvlc.learn.records.run_folder import (
+    RecordWriteError,
     backed_up_run_files,
     backup_run_files,
     check_run_folder,
@@ -41,7 +42,7 @@ register_configs()
 # conf/hydra/launcher/slurm.yaml; a user's own SUBMITIT_LOG_LEVEL wins
 os.environ.setdefault("SUBMITIT_LOG_LEVEL", "ERROR")
 # what a single run reports as one line (exit status 1) rather than a traceback: bad input, NaN
-ONE_LINE_ERRORS = (ConfigError, CheckpointError, NonFiniteLoss, NonFiniteWeights)
+ONE_LINE_ERRORS = (ConfigError, CheckpointError, NonFiniteLoss, NonFiniteWeights, RecordWriteError)
 
 
 def train(
@@ -125,6 +126,19 @@ def load_resume(path: str) -> dict:
         raise CheckpointError(f"resume: {err}") from None
 
 
+def write_error_files(output_dir: Path, text: str) -> str:
+    """``error.txt`` (``text``: the traceback) in the run folder and a batched run's seed folders;
+    where it went (or why it could not be written)."""
+    try:
+        (output_dir / "error.txt").write_text(text)
+        for folder in batch_runs(output_dir) or []:  # a batched run's seeds failed with it
+            if folder.is_dir():
+                (folder / "error.txt").write_text(text)
+    except OSError as err:
+        return f"not written: {RecordWriteError.of(output_dir / 'error.txt', err)}"
+    return str(output_dir / "error.txt")
+
+
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float | None:
     """One run; returns its steady-state evaluation reward ([D14]), the objective a Hydra sweeper
@@ -146,19 +160,16 @@ def main(cfg: DictConfig) -> float | None:
             discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
         raise
     except Exception as err:
-        if single:
-            if not isinstance(err, ONE_LINE_ERRORS):
-                raise
+        if single and isinstance(err, ONE_LINE_ERRORS):
             # a start that failed before writing anything leaves nothing new, not even Hydra's files
             discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
             raise SystemExit(str(err)) from None
-        # in a sweep, one failed job must not stop or corrupt the others: record it and go on
-        # (the report marks a job folder with error.txt and no summary.json as failed)
-        (output_dir / "error.txt").write_text(traceback.format_exc())
-        for folder in batch_runs(output_dir) or []:  # a batched run's seeds failed with it
-            if folder.is_dir():
-                (folder / "error.txt").write_text(traceback.format_exc())
-        print(f"job {hydra_cfg.job.num} failed; traceback in {output_dir / 'error.txt'}")
+        # anything else is a bug: its traceback in error.txt (the report marks the job failed); in
+        # a sweep, one failed job must not stop or corrupt the others: recorded, the others go on
+        where = write_error_files(output_dir, traceback.format_exc())
+        if single:
+            raise SystemExit(f"{type(err).__name__}: {checkpoint.one_line(err)} (the traceback: {where})") from None
+        print(f"job {hydra_cfg.job.num} failed; traceback in {where}")
         return None
     if "runs" in summary:  # a batched run (train.seeds): every seed's line
         for seed, run in zip(summary["seeds"], summary["runs"], strict=True):

@@ -151,7 +151,7 @@ def replay_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
     summary then says so)."""
     hp, frames = run.train, run_frames(run)
     per_frame = hp.num_envs * run.scenario.decisions_per_frame
-    if frames < 1:  # train.total_decisions or train.num_envs not positive: refused by their own rules
+    if frames < 1 or not math.isfinite(hp.updates_per_decision):  # refused by those keys' own rules
         return []
     decisions, demonstrations = frames * per_frame, run.design.demonstrations
     first = max(

@@ -24,7 +24,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
-from uavvlc.learn.records.run_folder import current_umask
+from uavvlc.learn.records.run_folder import RecordWriteError, current_umask
 
 
 class CheckpointError(RuntimeError):
@@ -32,11 +32,16 @@ class CheckpointError(RuntimeError):
 
 
 def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
+    """Write ``payload`` to ``path`` whole or not at all; a write the file system refuses (full,
+    read-only) raises :class:`RecordWriteError` naming ``path``, the checkpoint there left as it was."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    for orphan in path.parent.glob(f".{path.name}.*.tmp"):  # left by a kill during an earlier write
-        orphan.unlink(missing_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        for orphan in path.parent.glob(f".{path.name}.*.tmp"):  # left by a kill during an earlier write
+            orphan.unlink(missing_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise RecordWriteError.of(path, err) from None
     try:
         with os.fdopen(fd, "wb") as handle:
             torch.save(payload, handle)
@@ -44,8 +49,11 @@ def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
             os.fsync(handle.fileno())
         os.chmod(tmp, 0o666 & ~current_umask())  # what open() would have given a new file
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        # a full disk: the file's write fails (OSError), or torch's zip writer after it (RuntimeError)
+        if isinstance(err, OSError | RuntimeError):
+            raise RecordWriteError.of(path, err) from None
         raise
     return path
 

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
+
+from uavvlc.learn.records.run_folder import RecordWriteError
 
 # env diagnostics logged per frame: name -> (key under "next", scale)
 ENV_METRICS = {
@@ -53,17 +56,34 @@ class CsvTable:
         return bool(new)
 
     def append(self, row: dict) -> None:
+        """Add ``row``, to the file too; a write the file system refuses raises ``RecordWriteError``
+        and leaves the file with whole rows only (the row is cut off again)."""
         self.rows.append(row)
         if self._extend_columns(row) or not self.path.exists():
             self.rewrite()
-        else:
+            return
+        try:
             with self.path.open("a", newline="") as handle:
-                csv.DictWriter(handle, fieldnames=self.columns).writerow(row)
+                end = handle.tell()
+                try:
+                    csv.DictWriter(handle, fieldnames=self.columns).writerow(row)
+                    handle.flush()
+                except OSError:
+                    handle.truncate(end)
+                    raise
+        except OSError as err:
+            raise RecordWriteError.of(self.path, err) from None
 
     def rewrite(self) -> None:
+        """The whole table, through a temporary file and a rename."""
         tmp = self.path.with_suffix(".csv.tmp")
-        with tmp.open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=self.columns)
-            writer.writeheader()
-            writer.writerows(self.rows)
-        tmp.replace(self.path)
+        try:
+            with tmp.open("w", newline="") as handle:
+                writer = csv.DictWriter(handle, fieldnames=self.columns)
+                writer.writeheader()
+                writer.writerows(self.rows)
+            tmp.replace(self.path)
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            raise RecordWriteError.of(self.path, err) from None

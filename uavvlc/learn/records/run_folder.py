@@ -22,17 +22,33 @@ BACKUP = "original"  # .hydra/original/: the run's own copy of them
 RUN_FILES = ("metrics.csv", "summary.json", f".hydra/{BACKUP}")
 
 
+class RecordWriteError(RuntimeError):
+    """A write the file system refused (full, read-only, no permission), naming the file; what was
+    there before is left whole."""
+
+    @classmethod
+    def of(cls, path: str | Path, err: BaseException) -> RecordWriteError:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else f"{type(err).__name__}: {err}"
+        return cls(f"could not write {path}: {' '.join(str(reason).split())[:300]}")
+
+
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``path`` through a temporary file and a rename: a reader never sees half of it."""
+    """Write ``path`` through a temporary file and a rename: a reader never sees half of it (a
+    refused write raises :class:`RecordWriteError`, the file as it was)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise RecordWriteError.of(path, err) from None
     try:
         with os.fdopen(fd, "w") as handle:
             handle.write(text)
         os.chmod(tmp, 0o666 & ~current_umask())  # as a plain open() would (mkstemp gives 0600)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise RecordWriteError.of(path, err) from None
         raise
 
 

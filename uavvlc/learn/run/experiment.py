@@ -47,7 +47,7 @@ from uavvlc.learn.evaluation.worker import (
 from uavvlc.learn.records import checkpoint
 from uavvlc.learn.records.dashboard import ProgressBar, close_dashboard, make_dashboard
 from uavvlc.learn.records.metrics import CsvTable, env_metrics
-from uavvlc.learn.records.run_folder import write_text_atomic
+from uavvlc.learn.records.run_folder import RecordWriteError, write_text_atomic
 from uavvlc.learn.records.summary import batch_summary, run_summary
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals, non_finite
 from uavvlc.learn.run.torchrl_adapter import collector_carrier, restore_collector_carrier
@@ -295,7 +295,9 @@ class Experiment:
         Every end writes ``summary.json`` saying how the run ended: done; stopped by a signal
         (``stopped_by``; in training with ``last.pt``, in the final evaluation with ``final.pt``
         whole and ``final_eval`` null; a second signal exits at once with the last checkpoint
-        written); non-finite numbers (``error``, then re-raised).
+        written); non-finite numbers, a write the disk refused or any other error (``error``,
+        then re-raised; a refused write's message also names the last whole checkpoint, and
+        summary.json if it could not be written either).
         """
         # the handlers stay through the final evaluation: SLURM's warning can land there too;
         # the evaluations are computed beside training from the start (train.evaluation_worker)
@@ -305,7 +307,13 @@ class Experiment:
                 evaluations = self._final_evaluations(final)
             except (NonFiniteLoss, NonFiniteWeights) as err:
                 good = self.out / "checkpoints" / "last_good.pt"
-                self._write_summary([], good if good.is_file() else None, error=str(err))
+                self._failure_summary(str(err), good if good.is_file() else None)
+                raise
+            except RecordWriteError as err:
+                kept = f"{err}; the last whole checkpoint: {self.last_verified or 'none was written'}"
+                raise RecordWriteError(self._failure_summary(kept, self.last_verified)) from None
+            except Exception as err:  # a bug: the summary names it, the traceback follows
+                self._failure_summary(f"{type(err).__name__}: {checkpoint.one_line(err)}", self.last_verified)
                 raise
             except SystemExit:  # the second signal: out at once, the summary saying so
                 if self.signals.second is None:
@@ -380,6 +388,20 @@ class Experiment:
             write_text_atomic(member.out / "summary.json", json.dumps(summary, indent=2))
             summaries.append(summary)
         return summaries[0] if self.seeds == 1 else batch_summary(summaries, self.seed_values)
+
+    def _failure_summary(self, error: str, kept: Path | None) -> str:
+        """The summaries of a run that ``error`` ended (``kept``: the checkpoint it leaves); returns
+        ``error``, with what could not be written when the disk refused the summary too."""
+        try:
+            self._write_held_rows(wait=True)
+        except Exception as err:  # noqa: BLE001 (the rows are lost, not the summary)
+            self.held.clear()
+            error = error if isinstance(err, RecordWriteError) and str(err) in error else f"{error}; {err}"
+        try:
+            self._write_summary([], kept, error=error)
+        except RecordWriteError as err:
+            return f"{error}; {err}"
+        return error
 
     def _resume_streams(self) -> None:
         """After a resume: the metric rows, the collector's carried step and the random streams."""
