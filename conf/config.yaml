@@ -21,5 +21,7 @@ hydra:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${short_dirname:${hydra.job.override_dirname}}
   callbacks:
+    run_folder:  # the run folder checked and claimed before Hydra writes into it (uavvlc/learn/run/run_folder_check.py)
+      _target_: uavvlc.learn.run.run_folder_check.RunFolderCheck
     failed_jobs:  # a sweep with a failed job exits with status 1 (uavvlc/learn/run/sweep_status.py)
       _target_: uavvlc.learn.run.sweep_status.FailedJobsExitStatus

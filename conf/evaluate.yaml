@@ -15,7 +15,10 @@ output_dir: null  # null: Hydra's run folder below
 
 hydra:
   run:
-    dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
   sweep:
     dir: multirun/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${short_dirname:${hydra.job.override_dirname}}
+  callbacks:
+    run_folder:  # the run folder checked and claimed before Hydra writes into it (uavvlc/learn/run/run_folder_check.py)
+      _target_: uavvlc.learn.run.run_folder_check.RunFolderCheck

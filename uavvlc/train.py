@@ -20,6 +20,7 @@ from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, not_batched, 
 from uavvlc.learn.config.compose import resume_config, to_run_config
 from uavvlc.learn.records import checkpoint
 from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config
+from uavvlc.learn.records.claim import FolderInUse, claimed, release
 from uavvlc.learn.records.dashboard import check_logger_available
 from uavvlc.learn.records.run_folder import (
     RecordWriteError,
@@ -64,9 +65,10 @@ def train(
     ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
     """
     out = Path(output_dir)
-    # from the start: a signal while the run is set up stops it at its first safe point (with a
-    # checkpoint and a summary) instead of killing it with half its files written
-    with StopSignals() as signals:
+    # the folder held by this process first (already, from uavvlc.train's Hydra callback): a run
+    # started into it together with this one is refused; then, from the start, a signal while the
+    # run is set up stops it at its first safe point (with a checkpoint and a summary)
+    with claimed(out), StopSignals() as signals:
         try:
             experiment = prepared_experiment(cfg, out, stop_after_frames, overrides, hydra_dir, signals)
         except BaseException:
@@ -126,9 +128,10 @@ def load_resume(path: str) -> dict:
         raise CheckpointError(f"resume: {err}") from None
 
 
-def write_error_files(output_dir: Path, text: str) -> str:
-    """``error.txt`` (``text``: the traceback) in the run folder and a batched run's seed folders;
+def write_error_files(output_dir: Path, lines: list[str]) -> str:
+    """``error.txt`` (``lines``: the traceback's) in the run folder and a batched run's seed folders;
     where it went (or why it could not be written)."""
+    text = "".join(lines)
     try:
         (output_dir / "error.txt").write_text(text)
         for folder in batch_runs(output_dir) or []:  # a batched run's seeds failed with it
@@ -144,8 +147,6 @@ def main(cfg: DictConfig) -> float | None:
     """One run; returns its steady-state evaluation reward ([D14]), the objective a Hydra sweeper
     (``+experiment=tuning``, Optuna) maximizes (``train.seeds > 1``: its mean over the seeds); None
     when the run failed or stopped early."""
-    import traceback
-
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
@@ -155,22 +156,43 @@ def main(cfg: DictConfig) -> float | None:
     single = hydra_cfg.mode != RunMode.MULTIRUN
     try:
         summary = train(cfg, output_dir, overrides=list(hydra_cfg.overrides.task), hydra_dir=hydra_dir)
-    except SystemExit:  # a second signal: out at once (summary.json says so once the run has begun)
-        if single:
-            discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
-        raise
-    except Exception as err:
-        if single and isinstance(err, ONE_LINE_ERRORS):
-            # a start that failed before writing anything leaves nothing new, not even Hydra's files
-            discard_failed_start(output_dir, hydra_dir, f"{hydra_cfg.job.name}.log")
-            raise SystemExit(str(err)) from None
-        # anything else is a bug: its traceback in error.txt (the report marks the job failed); in
-        # a sweep, one failed job must not stop or corrupt the others: recorded, the others go on
-        where = write_error_files(output_dir, traceback.format_exc())
-        if single:
-            raise SystemExit(f"{type(err).__name__}: {checkpoint.one_line(err)} (the traceback: {where})") from None
-        print(f"job {hydra_cfg.job.num} failed; traceback in {where}")
-        return None
+    except BaseException as err:
+        return job_failed(
+            err, output_dir, hydra_dir, f"{hydra_cfg.job.name}.log", None if single else hydra_cfg.job.num
+        )
+    finally:
+        release(output_dir)  # the Hydra callback's claim: nothing of this run writes into the folder after
+    return job_done(summary)
+
+
+def job_failed(err: BaseException, output_dir: Path, hydra_dir: Path | None, log_name: str, job: int | None):
+    """A run that ``err`` ended: the process exits saying why (one line), or, for a sweep's job
+    (``job``: its number), the failure is recorded in ``error.txt`` and the sweep goes on (None)."""
+    import traceback
+
+    if isinstance(err, SystemExit):  # a second signal: out at once (summary.json says so once the run began)
+        if job is None:
+            discard_failed_start(output_dir, hydra_dir, log_name)
+        raise err
+    if isinstance(err, FolderInUse):  # another process's folder: nothing written into it, a sweep ends too
+        raise SystemExit(str(err)) from None
+    if not isinstance(err, Exception):
+        raise err
+    if job is None and isinstance(err, ONE_LINE_ERRORS):
+        # a start that failed before writing anything leaves nothing new, not even Hydra's files
+        discard_failed_start(output_dir, hydra_dir, log_name)
+        raise SystemExit(str(err)) from None
+    # anything else is a bug: its traceback in error.txt (the report marks the job failed); in
+    # a sweep, one failed job must not stop or corrupt the others: recorded, the others go on
+    where = write_error_files(output_dir, traceback.format_exception(err))
+    if job is None:
+        raise SystemExit(f"{type(err).__name__}: {checkpoint.one_line(err)} (the traceback: {where})") from None
+    print(f"job {job} failed; traceback in {where}")
+    return None
+
+
+def job_done(summary: dict) -> float | None:
+    """Print a finished run's summary line (every seed's); the sweeper's objective (None: stopped early)."""
     if "runs" in summary:  # a batched run (train.seeds): every seed's line
         for seed, run in zip(summary["seeds"], summary["runs"], strict=True):
             print(f"seed {seed}: {summary_line(run)}")

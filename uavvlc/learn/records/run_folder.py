@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 from uavvlc.config import ConfigError
+from uavvlc.learn.records.claim import CLAIM_FILE
 
 HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")  # what Hydra writes into .hydra/
 BACKUP = "original"  # .hydra/original/: the run's own copy of them
@@ -127,15 +128,19 @@ def check_run_folder(folder: str | Path, resume: str | None) -> None:
 
 def discard_failed_start(folder: str | Path, hydra_dir: str | Path | None, log_name: str) -> bool:
     """Remove ``folder`` if it holds only what Hydra wrote for this attempt (``.hydra/*.yaml`` and
-    the job's ``log_name``), nothing else; True when it was removed. Nothing else is ever removed."""
+    the job's ``log_name``) and this run's claim, nothing else; True when it was removed. Nothing
+    else is ever removed."""
     folder = Path(folder)
     if hydra_dir is None or Path(hydra_dir).parent != folder or not folder.is_dir() or folder.is_symlink():
         return False
     hydra_dir = Path(hydra_dir)
     names = {path.name for path in folder.iterdir()}
     hydra_names = {path.name for path in hydra_dir.iterdir()} if hydra_dir.is_dir() else set()
-    files = [hydra_dir / name for name in hydra_names] + [folder / log_name] * (log_name in names)
-    if not names <= {hydra_dir.name, log_name} or not hydra_names <= set(HYDRA_FILES) or hydra_dir.is_symlink():
+    own = [name for name in (log_name, CLAIM_FILE) if name in names]
+    files = [hydra_dir / name for name in hydra_names] + [folder / name for name in own]
+    if not names <= {hydra_dir.name, log_name, CLAIM_FILE} or not hydra_names <= set(HYDRA_FILES):
+        return False
+    if hydra_dir.is_symlink():
         return False
     if not all(path.is_file() and not path.is_symlink() for path in files):
         return False
