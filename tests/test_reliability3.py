@@ -263,3 +263,26 @@ def test_an_output_folder_that_cannot_be_written_is_named_before_hydra_writes(tm
         message = run_cli("train", monkeypatch, f"hydra.run.dir={folder}")
         assert message.startswith(f"hydra.run.dir='{folder}': cannot write there: {reason}"), message
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "locked"] and not any((tmp_path / "locked").iterdir())
+
+
+# 4 ------------------------------------------------------------------------------------------
+def test_the_report_counts_a_job_folder_once_and_flags_a_seed_twice(tmp_path):
+    import shutil
+
+    from test_report import motion_sweep
+    from uavvlc.report import build_report, read_sweep
+
+    root = motion_sweep(tmp_path / "sweep", [-1.0, -0.9], [-1.1, -1.0])  # 3 variants x seeds 0, 1
+    first = sorted(root.iterdir())[0]
+    (root / "latest").symlink_to(first)  # a link to one of its job folders
+    (root / "loop").symlink_to(root)  # to its own folder, and to the folder above it
+    (root / "up").symlink_to(tmp_path)
+    sweep = read_sweep(root)
+    assert len(sweep.jobs) == 6 and {os.path.realpath(job.path) for job in sweep.jobs} == {
+        os.path.realpath(path) for path in root.iterdir() if not path.is_symlink()
+    }
+    assert all(sorted(job.seed for job in v.ok_jobs) == [0, 1] for vs in sweep.variants.values() for v in vs)
+    assert "twice" not in build_report(root, trajectory=False).read_text()
+    shutil.copytree(first, root / "9_copy")  # the same variant and seed in a second folder: flagged
+    md = build_report(root, trajectory=False).read_text()
+    assert f"**seed 0 twice** in `scenario.motion=constant_acceleration`: `{first.name}`, `9_copy`" in md

@@ -381,6 +381,7 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
         md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
         md += _table(variants, source, sweep.plan)
         md.append("")
+    md += _repeated_seed_lines(variants, root)
     bad = [j for v in variants for j in v.jobs if not j.ok]
     if bad:
         md += ["Runs not used:", ""]
@@ -392,6 +393,24 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
     paths = experiment_figures(exp, name, variants, root)
     md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
     return md, verdicts
+
+
+def _repeated_seed_lines(variants: list[Variant], root: Path) -> list[str]:
+    """A warning for every seed two ok jobs of one variant ran: both enter its intervals."""
+    lines = [
+        f"- **seed {seed} twice** in `{variant.label}`: "
+        + ", ".join(f"`{job.path.relative_to(root).as_posix()}`" for job in jobs)
+        for variant in variants
+        for seed, jobs in variant.repeated_seeds.items()
+    ]
+    if not lines:
+        return []
+    return [
+        "Seeds run by more than one job of a variant (each enters the intervals: a rerun, or a copied folder?):",
+        "",
+        *lines,
+        "",
+    ]
 
 
 def _status_counts(jobs: list[Job]) -> str:

@@ -9,6 +9,7 @@ import io
 import itertools
 import json
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -375,15 +376,24 @@ def find_job_folders(sweep: Path) -> list[Path]:
     if any((sweep / m).exists() for m in ("summary.json", "metrics.csv", ".hydra")):
         return [sweep]
     jobs: list[Path] = []
+    seen = {os.path.realpath(sweep)}  # every folder once, by its real path (a symlink to one, or a loop: skipped)
+
+    def first_time(folder: Path) -> bool:
+        real = os.path.realpath(folder)
+        if real in seen or os.path.realpath(sweep).startswith(real + os.sep):  # seen, or an ancestor
+            return False
+        seen.add(real)
+        return True
 
     def walk(folder: Path, depth: int) -> None:
-        for child in sorted(folder.iterdir(), key=_natural):
-            if not child.is_dir() or child.name.startswith("."):
+        # the folders themselves before links to them: a job is listed under its own name
+        for child in sorted(folder.iterdir(), key=lambda p: (p.is_symlink(), _natural(p))):
+            if not child.is_dir() or child.name.startswith(".") or not first_time(child):
                 continue
             names = {p.name for p in child.iterdir()}
             batch = batch_runs(child)
             if batch is not None:
-                jobs.extend(batch)
+                jobs.extend(seed for seed in batch if first_time(seed))
             elif names & _JOB_MARKERS or not names:
                 jobs.append(child)
             elif depth < 3:
@@ -459,6 +469,15 @@ class Variant:
     @property
     def ok_jobs(self) -> list[Job]:
         return [j for j in self.jobs if j.ok]
+
+    @property
+    def repeated_seeds(self) -> dict[int, list[Job]]:
+        """Seeds that two or more of its ok jobs ran (each counts in its intervals: a rerun or a copy?)."""
+        by_seed: dict[int, list[Job]] = {}
+        for job in self.ok_jobs:
+            if job.seed is not None:
+                by_seed.setdefault(job.seed, []).append(job)
+        return {seed: jobs for seed, jobs in by_seed.items() if len(jobs) > 1}
 
     def estimate(self, source: str, metric: str) -> Estimate:
         return mean_ci(getattr(j, source).get(metric) for j in self.ok_jobs)
