@@ -286,3 +286,52 @@ def test_the_report_counts_a_job_folder_once_and_flags_a_seed_twice(tmp_path):
     shutil.copytree(first, root / "9_copy")  # the same variant and seed in a second folder: flagged
     md = build_report(root, trajectory=False).read_text()
     assert f"**seed 0 twice** in `scenario.motion=constant_acceleration`: `{first.name}`, `9_copy`" in md
+
+
+# 6 ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["rungs="], "rungs=None: allowed a non-empty list of ['L1', "),
+        (["rungs=L9"], "rungs=['L9']: allowed a non-empty list of ['L1', "),
+        (["heuristic_margins=foo"], "heuristic_margins='foo': allowed a non-empty list of numbers >= 0 (m)"),
+        (["heuristic_margins=[0,-1]"], "heuristic_margins=[0, -1]: allowed a non-empty list of numbers >= 0 (m)"),
+        (["cache_dir="], "cache_dir=None: allowed a folder's path"),
+    ],
+)
+def test_the_ladders_bad_arguments_are_named(argv, message, tmp_path):
+    from uavvlc import ladder
+
+    with pytest.raises(SystemExit) as exited:
+        ladder.main([*argv, f"hydra.sweep.dir={tmp_path / 'sweep'}"])
+    assert exited.value.code.startswith("invalid ladder arguments:\n  " + message), exited.value.code
+    assert not (tmp_path / "sweep").exists()
+
+
+# 7 ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["env", "--batches", "0"], "argument --batches: 0: allowed an integer >= 1"),
+        (["env", "--seconds", "-1"], "argument --seconds: -1: allowed a number > 0"),
+        (
+            ["env", "--device", "cuda"],
+            "argument --device: 'cuda': allowed cpu: torch.cuda.is_available() is False on this machine",
+        ),
+        (["env", "--sizes", "0,9"], "argument --sizes: size '0,9': allowed F,M (integers >= 1) such as 3,9"),
+        (["train", "--batch-size", "0"], "argument --batch-size: 0: allowed an integer >= 1"),
+        (["train", "--rounds", "0"], "argument --rounds: 0: allowed an integer >= 1"),
+        (["train", "--threads", "-1"], "argument --threads: -1: allowed an integer >= 1"),
+        (["seeds", "--seeds", "0"], "argument --seeds: 0: allowed integers >= 1 separated by commas"),
+        (["seeds", "--parallel", "0"], "argument --parallel: 0: allowed an integer >= 1"),
+    ],
+)
+def test_the_benchmarks_bad_options_are_argparse_errors_naming_them(argv, message, monkeypatch, capsys):
+    from uavvlc.bench.__main__ import main as bench
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)  # as on a machine without CUDA
+    with pytest.raises(SystemExit) as exited:
+        bench(argv)
+    assert exited.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith(f"python -m uavvlc.bench {argv[0]}: error: {message}"), line

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shlex
 import subprocess
@@ -50,7 +51,11 @@ def parse(argv: list[str]) -> tuple[dict, list[str]]:
             overrides.append(item)
     if isinstance(cfg["rungs"], str):  # rungs=L1,L2 (Hydra's sweep spelling) or rungs=L1
         cfg["rungs"] = [name.strip() for name in cfg["rungs"].split(",") if name.strip()]
-    cfg["rungs"] = [str(name) for name in cfg["rungs"]]
+    if isinstance(cfg["rungs"], list):
+        cfg["rungs"] = [str(name) for name in cfg["rungs"]]
+    for key in ("cache_dir", "report"):  # a folder named 5
+        if isinstance(cfg[key], int | float) and not isinstance(cfg[key], bool):
+            cfg[key] = str(cfg[key])
     return check(cfg, overrides), overrides
 
 
@@ -60,9 +65,15 @@ def rung_names() -> list[str]:
 
 def check(cfg: dict, overrides: list[str]) -> dict:
     problems = []
-    unknown = [r for r in cfg["rungs"] if r not in rung_names()]
-    if unknown or not cfg["rungs"]:
-        problems.append(f"rungs={cfg['rungs']}: allowed a non-empty list of {rung_names()}")
+    rungs = cfg["rungs"]
+    if not isinstance(rungs, list) or not rungs or any(r not in rung_names() for r in rungs):
+        problems.append(f"rungs={rungs!r}: allowed a non-empty list of {rung_names()} (rungs=L1,L2)")
+    margins = cfg["heuristic_margins"]
+    if not isinstance(margins, list) or not margins or not all(_is_number(m) and 0 <= m < math.inf for m in margins):
+        problems.append(f"heuristic_margins={margins!r}: allowed a non-empty list of numbers >= 0 (m), e.g. [0,5]")
+    for key in ("cache_dir", "report"):
+        if not (isinstance(cfg[key], str) and cfg[key]) and not (key == "report" and cfg[key] is None):
+            problems.append(f"{key}={cfg[key]!r}: allowed a folder's path" + (" or null" if key == "report" else ""))
     for key in ("seeds", "first_seed"):
         low = 1 if key == "seeds" else 0
         if not isinstance(cfg[key], int) or isinstance(cfg[key], bool) or cfg[key] < low:
@@ -79,6 +90,10 @@ def check(cfg: dict, overrides: list[str]) -> dict:
     if problems:
         raise ConfigError("invalid ladder arguments:\n  " + "\n  ".join(problems))
     return cfg
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def compose_runs(rungs: list[str], overrides: list[str]) -> dict[str, RunConfig]:

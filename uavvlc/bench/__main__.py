@@ -9,6 +9,7 @@ import sys
 import torch
 
 from uavvlc.bench import env, seeds, updates
+from uavvlc.bench.arguments import integer_at_least
 
 
 def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
@@ -19,7 +20,9 @@ def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentP
     updates.add_arguments(sub.add_parser("train", help="one update of each algorithm against two baselines"))
     seeds.add_arguments(sub.add_parser("seeds", help="train.seeds=N in one process against N separate runs"))
     for name in ("env", "train"):
-        sub.choices[name].add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+        sub.choices[name].add_argument(
+            "--threads", type=integer_at_least(1), default=None, help="torch threads (default: torch's)"
+        )
     return parser, dict(sub.choices)
 
 

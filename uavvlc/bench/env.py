@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from uavvlc.bench.arguments import device, integer_at_least, positive_number
 from uavvlc.bench.timing import ratio
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
@@ -135,11 +136,11 @@ def bench_env(args: argparse.Namespace) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024, 4096])
+    parser.add_argument("--batches", type=integer_at_least(1), nargs="+", default=[1, 64, 1024, 4096])
     parser.add_argument("--sizes", type=_size, nargs="+", default=[(3, 9), (5, 15)], help="F,M pairs, e.g. 3,9 5,15")
     parser.add_argument("--slots-per-decision", type=int, default=1, choices=SLOTS_PER_DECISION)
-    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
-    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--seconds", type=positive_number, default=1.0, help="time per measurement")
+    parser.add_argument("--device", type=device, default="cpu")
     parser.add_argument(
         REFERENCE_OPTION,
         metavar="PATH",
@@ -152,5 +153,7 @@ def _size(text: str) -> tuple[int, int]:
     try:
         num_uavs, num_users = (int(part) for part in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"size {text!r}: expected F,M such as 3,9") from None
+        num_uavs = num_users = 0
+    if num_uavs < 1 or num_users < 1:
+        raise argparse.ArgumentTypeError(f"size {text!r}: allowed F,M (integers >= 1) such as 3,9") from None
     return num_uavs, num_users

@@ -22,9 +22,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from uavvlc.bench.arguments import integer_at_least, integer_list
 from uavvlc.bench.timing import ratio
+from uavvlc.learn.config import CONF_DIR
 
 TRAIN = [sys.executable, "-m", "uavvlc.train"]
+TRAIN_PRESETS = sorted(path.stem for path in (CONF_DIR / "train").glob("*.yaml"))
 
 
 def run_command(overrides: list[str], folder: Path, threads: int) -> list[str]:
@@ -68,12 +71,15 @@ def bench_seeds(args: argparse.Namespace) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seeds", type=lambda s: [int(x) for x in s.split(",")], default=[1, 2, 5, 10])
-    parser.add_argument("--train", default="quick", help="the train preset (conf/train/)")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed")
-    parser.add_argument("--parallel", type=int, default=2, help="separate runs at a time")
+    parser.add_argument("--seeds", type=integer_list, default=[1, 2, 5, 10])
+    parser.add_argument("--train", default="quick", choices=TRAIN_PRESETS, help="the train preset (conf/train/)")
+    parser.add_argument("--seed", type=integer_at_least(0), default=0, help="the first seed")
+    parser.add_argument("--parallel", type=integer_at_least(1), default=2, help="separate runs at a time")
     parser.add_argument(
-        "--batched-threads", type=int, default=1, help="the batched run's torch threads (0: torch's, every core)"
+        "--batched-threads",
+        type=integer_at_least(0),
+        default=1,
+        help="the batched run's torch threads (0: torch's, every core)",
     )
     parser.add_argument("--override", action="append", default=[], help="a training override for every run")
     parser.add_argument(

@@ -18,6 +18,7 @@ import statistics
 import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from uavvlc.bench.arguments import integer_at_least, positive_number
 from uavvlc.bench.limit import EagerLimit, storage_from
 from uavvlc.bench.naive import NaiveUpdate
 from uavvlc.bench.timing import ratio, time_calls
@@ -130,12 +131,12 @@ def bench_train(args: argparse.Namespace) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algos", nargs="+", default=list(PAPER_ALGORITHMS), choices=PAPER_ALGORITHMS)
     parser.add_argument("--sizes", nargs="+", default=["quick", "2x256", "paper"], choices=["quick", "2x256", "paper"])
-    parser.add_argument("--batch-size", type=int, default=64)
-    parser.add_argument("--seconds", type=float, default=8.0, help="time per implementation and row")
-    parser.add_argument("--rounds", type=int, default=10, help="interleaved rounds per row")
+    parser.add_argument("--batch-size", type=integer_at_least(1), default=64)
+    parser.add_argument("--seconds", type=positive_number, default=8.0, help="time per implementation and row")
+    parser.add_argument("--rounds", type=integer_at_least(1), default=10, help="interleaved rounds per row")
     parser.add_argument(
         "--updates-per-sample",
-        type=int,
+        type=integer_at_least(1),
         default=None,
         help="updates drawn from the buffer at once (default: what train=quick's loop does per frame)",
     )
