@@ -220,13 +220,17 @@ def test_two_runs_started_together_into_one_folder_one_runs_the_other_touches_no
 
 
 def test_a_run_started_into_a_folder_another_process_holds_writes_nothing(tmp_path):
-    from uavvlc.learn.records.claim import claimed
+    from uavvlc.learn.records.claim import claim, release
 
     folder = tmp_path / "run"
-    with claimed(folder):  # as a run starting there now holds it
+    claim(folder)  # as a run starting there now holds it
+    try:
         before = files_of(folder)
         output, _ = start(folder).communicate(timeout=300)
         assert files_of(folder) == before and not (folder / ".hydra").exists()
+    finally:
+        release(folder)
+    assert not folder.exists()  # the claim made it and it held nothing else: gone with the claim
     assert output.strip().splitlines()[-1].startswith(f"hydra.run.dir='{folder}' is in use by another run (process ")
 
 

@@ -65,12 +65,11 @@ def train(
     ``stop_after_frames`` acts like a SIGTERM after that many frames (for tests of resume).
     """
     out = Path(output_dir)
-    # the folder held by this process first (already, from uavvlc.train's Hydra callback): a run
-    # started into it together with this one is refused; then, from the start, a signal while the
-    # run is set up stops it at its first safe point (with a checkpoint and a summary)
-    with claimed(out), StopSignals() as signals:
+    # from the start: a signal while the run is set up stops it at its first safe point (with a
+    # checkpoint and a summary) instead of killing it with half its files written
+    with StopSignals() as signals, claimed(out) as claim:
         try:
-            experiment = prepared_experiment(cfg, out, stop_after_frames, overrides, hydra_dir, signals)
+            experiment = prepared_experiment(cfg, out, stop_after_frames, overrides, hydra_dir, signals, claim)
         except BaseException:
             restore_run_files(hydra_dir, backed_up_run_files(hydra_dir))  # Hydra rewrote them for this attempt
             raise
@@ -83,10 +82,14 @@ def train(
         return experiment.fit()
 
 
-def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir, signals) -> Experiment:
-    """The checked run (a resume's: its checkpoint loaded and matched), before anything is written."""
+def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir, signals, claim) -> Experiment:
+    """The checked run (a resume's: its checkpoint loaded and matched), before anything is written
+    but the folder's claim (``claim()``: held by this process from then on, already when Hydra's
+    callback took it; a run started into the folder together with this one is refused)."""
     run = to_run_config(cfg)
-    check_run_folder(out, run.resume)
+    check_run_folder(out, run.resume)  # before the claim: a refused folder gains no claim file
+    claim()
+    check_run_folder(out, run.resume)  # again, held: nothing can have started in it since
     if run.train.seeds > 1:
         return prepared_batch(run, out, stop_after_frames, hydra_dir, signals)
     saved = None

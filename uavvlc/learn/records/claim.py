@@ -20,7 +20,8 @@ from pathlib import Path
 from uavvlc.config import ConfigError
 
 CLAIM_FILE = ".claim"  # in a run folder: locked while a run uses the folder
-_held: dict[str, int] = {}  # a claimed folder's real path -> its claim file's descriptor
+# a claimed folder's real path -> its claim file's descriptor, and whether the claim made the folder
+_held: dict[str, tuple[int, bool]] = {}
 
 
 class FolderInUse(ConfigError):
@@ -45,7 +46,7 @@ def claim(folder: str | Path, key: str = "hydra.run.dir") -> bool:
     real = os.path.realpath(folder)
     if real in _held:
         return False
-    path = folder / CLAIM_FILE
+    path, made = folder / CLAIM_FILE, not folder.is_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
         for _ in range(3):  # the file replaced between the open and the lock: again
@@ -53,7 +54,7 @@ def claim(folder: str | Path, key: str = "hydra.run.dir") -> bool:
             if _same_file(fd, path):
                 os.ftruncate(fd, 0)
                 os.write(fd, f"{os.getpid()}\n".encode())
-                _held[real] = fd
+                _held[real] = (fd, made)
                 return True
             os.close(fd)
     except OSError as err:
@@ -84,18 +85,33 @@ def _locked(path: Path, key: str, folder: Path) -> int:
 
 
 def release(folder: str | Path) -> None:
-    """Let ``folder`` go (nothing when this process does not hold it)."""
-    fd = _held.pop(os.path.realpath(folder), None)
-    if fd is not None:
+    """Let ``folder`` go (nothing when this process does not hold it); a folder the claim made that
+    holds nothing but the claim goes with it (a start refused after its claim leaves nothing)."""
+    fd, made = _held.pop(os.path.realpath(folder), (None, False))
+    if fd is None:
+        return
+    try:
+        if made and [path.name for path in Path(folder).iterdir()] == [CLAIM_FILE]:
+            (Path(folder) / CLAIM_FILE).unlink()
+            Path(folder).rmdir()
+    except OSError:
+        pass  # gone already, or something appeared in it: left
+    finally:
         os.close(fd)
 
 
 @contextmanager
 def claimed(folder: str | Path, key: str = "hydra.run.dir"):
-    """``folder`` held inside; let go at the end if this took it (not a claim held already)."""
-    took = claim(folder, key)
+    """A context in which ``take()`` (the value it gives) claims ``folder``; at its end the claim is
+    let go if ``take()`` took it (not one held already, by Hydra's callback)."""
+    took = []
+
+    def take() -> None:
+        if claim(folder, key):
+            took.append(folder)
+
     try:
-        yield
+        yield take
     finally:
         if took:
             release(folder)
