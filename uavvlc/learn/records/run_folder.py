@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 from uavvlc.config import ConfigError
+from uavvlc.learn.records.claim import CLAIM_FILE
 
 HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")  # what Hydra writes into .hydra/
 BACKUP = "original"  # .hydra/original/: the run's own copy of them
@@ -22,17 +23,33 @@ BACKUP = "original"  # .hydra/original/: the run's own copy of them
 RUN_FILES = ("metrics.csv", "summary.json", f".hydra/{BACKUP}")
 
 
+class RecordWriteError(RuntimeError):
+    """A write the file system refused (full, read-only, no permission), naming the file; what was
+    there before is left whole."""
+
+    @classmethod
+    def of(cls, path: str | Path, err: BaseException) -> RecordWriteError:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else f"{type(err).__name__}: {err}"
+        return cls(f"could not write {path}: {' '.join(str(reason).split())[:300]}")
+
+
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``path`` through a temporary file and a rename: a reader never sees half of it."""
+    """Write ``path`` through a temporary file and a rename: a reader never sees half of it (a
+    refused write raises :class:`RecordWriteError`, the file as it was)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise RecordWriteError.of(path, err) from None
     try:
         with os.fdopen(fd, "w") as handle:
             handle.write(text)
         os.chmod(tmp, 0o666 & ~current_umask())  # as a plain open() would (mkstemp gives 0600)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise RecordWriteError.of(path, err) from None
         raise
 
 
@@ -111,15 +128,19 @@ def check_run_folder(folder: str | Path, resume: str | None) -> None:
 
 def discard_failed_start(folder: str | Path, hydra_dir: str | Path | None, log_name: str) -> bool:
     """Remove ``folder`` if it holds only what Hydra wrote for this attempt (``.hydra/*.yaml`` and
-    the job's ``log_name``), nothing else; True when it was removed. Nothing else is ever removed."""
+    the job's ``log_name``) and this run's claim, nothing else; True when it was removed. Nothing
+    else is ever removed."""
     folder = Path(folder)
     if hydra_dir is None or Path(hydra_dir).parent != folder or not folder.is_dir() or folder.is_symlink():
         return False
     hydra_dir = Path(hydra_dir)
     names = {path.name for path in folder.iterdir()}
     hydra_names = {path.name for path in hydra_dir.iterdir()} if hydra_dir.is_dir() else set()
-    files = [hydra_dir / name for name in hydra_names] + [folder / log_name] * (log_name in names)
-    if not names <= {hydra_dir.name, log_name} or not hydra_names <= set(HYDRA_FILES) or hydra_dir.is_symlink():
+    own = [name for name in (log_name, CLAIM_FILE) if name in names]
+    files = [hydra_dir / name for name in hydra_names] + [folder / name for name in own]
+    if not names <= {hydra_dir.name, log_name, CLAIM_FILE} or not hydra_names <= set(HYDRA_FILES):
+        return False
+    if hydra_dir.is_symlink():
         return False
     if not all(path.is_file() and not path.is_symlink() for path in files):
         return False

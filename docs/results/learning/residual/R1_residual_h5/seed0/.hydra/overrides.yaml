@@ -1,0 +1,6 @@
+- progress=false
+- design.residual=heuristic
+- design.residual_base_margin=5
+- design.critic_burn_in=1000
+- design.action_penalty=0.1
+- seed=0

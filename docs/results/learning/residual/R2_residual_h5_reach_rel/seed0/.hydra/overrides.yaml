@@ -1,0 +1,10 @@
+- progress=false
+- design.residual=heuristic
+- design.residual_base_margin=5
+- design.critic_burn_in=1000
+- design.action_penalty=0.1
+- train.n_step=10
+- train.gamma=0.999
+- train.tau=0.05
+- design.relative_features=true
+- seed=0

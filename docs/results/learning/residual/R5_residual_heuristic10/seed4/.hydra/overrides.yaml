@@ -1,0 +1,5 @@
+- progress=false
+- design.residual=heuristic
+- design.critic_burn_in=1000
+- design.action_penalty=0.1
+- seed=4

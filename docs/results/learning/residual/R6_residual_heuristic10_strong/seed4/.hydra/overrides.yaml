@@ -1,0 +1,5 @@
+- progress=false
+- design.residual=heuristic
+- design.critic_burn_in=3000
+- design.action_penalty=1.0
+- seed=4
