@@ -17,6 +17,7 @@ from uavvlc.report import (
     build_report,
     canon,
     claims_for,
+    difference,
     expand_sweep_value,
     final_window_means,
     mean_ci,
@@ -254,7 +255,37 @@ def test_motion_claim_verdicts(tmp_path, ca, cv, word):
     (claim,) = claims_for(report.EXPERIMENTS["motion"], sweep.variants["motion"])
     assert claim.verdict == word
     expected = (sum(ca) / 3 - sum(cv) / 3) / abs(sum(cv) / 3)
-    assert f"e = {100 * expected:+.1f}%" in claim.lines[0]
+    base = mean_ci(cv)
+    if base.hi < 0:  # the reference's interval excludes 0: the relative effect is printed
+        assert f"e = {100 * expected:+.1f}%" in claim.lines[0]
+    else:  # it spans 0 (the noisy case): the absolute difference only
+        assert "e = " not in claim.lines[0] and "no percentage" in claim.lines[0]
+    assert f"reward Δ = {report.fmt(sum(ca) / 3 - sum(cv) / 3)} [" in claim.lines[1]
+
+
+@pytest.mark.parametrize("ca,word", [([0.05, 0.06, 0.04], "reproduced"), ([-0.05, -0.06, -0.04], "not reproduced")])
+def test_a_claim_over_a_reference_near_zero_is_judged_on_the_difference(tmp_path, ca, word):
+    cv = [-0.01, 0.01, 0.0]  # its interval spans 0: a percentage of it would mean nothing
+    sweep = read_sweep(motion_sweep(tmp_path, ca, cv))
+    (claim,) = claims_for(report.EXPERIMENTS["motion"], sweep.variants["motion"])
+    assert claim.verdict == word
+    assert "e = " not in claim.lines[0] and "no percentage" in claim.lines[0]
+    delta = difference(ca, cv)
+    assert (
+        f"steady-state eval: Δ = {report.fmt(delta.value)} [{report.fmt(delta.lo)}, {report.fmt(delta.hi)}]"
+        in (claim.lines[0])
+    )
+
+
+def test_difference_is_welchs():
+    a, b = [1.0, 2.0, 3.0], [4.0, 5.0, 6.0, 7.0]  # sample variances 1 and 5/3
+    eff = difference(a, b)
+    assert eff.value == pytest.approx(-3.5)
+    assert eff.dof == pytest.approx(4.959, abs=1e-3)  # (1/3 + 5/12)^2 / ((1/3)^2/2 + (5/12)^2/3), by hand
+    half = t_quantile(0.975, eff.dof) * math.sqrt(1 / 3 + 5 / 12)
+    assert (eff.lo, eff.hi) == (pytest.approx(-3.5 - half), pytest.approx(-3.5 + half))
+    assert difference([1.0], [2.0, 3.0]).lo is None and difference([], [1.0, 2.0]).value is None
+    assert (difference([1.0, 1.0], [0.5, 0.5]).lo, difference([1.0, 1.0], [0.5, 0.5]).hi) == (0.5, 0.5)
 
 
 def test_sweep_parts_under_one_parent_read_as_one_sweep(tmp_path):

@@ -16,10 +16,10 @@ sweep is ``conf/experiment/<name>.yaml``), ``overrides`` (Hydra override strings
 """
 
 from uavvlc.report.experiments import EXPERIMENTS
-from uavvlc.report.formatting import fmt_estimate
+from uavvlc.report.formatting import fmt, fmt_estimate
 from uavvlc.report.markdown import DEFINITIONS, build_report, claims_for, main
 from uavvlc.report.overrides import canon, expand_sweep_value
-from uavvlc.report.stats import mean_ci, relative_effect, slope_ci, spearman, t_cdf, t_quantile, verdict
+from uavvlc.report.stats import difference, mean_ci, relative_effect, slope_ci, spearman, t_cdf, t_quantile, verdict
 from uavvlc.report.sweep import final_window_means, read_sweep
 
 __all__ = [
@@ -28,8 +28,10 @@ __all__ = [
     "build_report",
     "canon",
     "claims_for",
+    "difference",
     "expand_sweep_value",
     "final_window_means",
+    "fmt",
     "fmt_estimate",
     "main",
     "mean_ci",

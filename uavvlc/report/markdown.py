@@ -13,7 +13,7 @@ from uavvlc.report.experiments import EXPERIMENTS, Experiment, PairwiseClaim
 from uavvlc.report.figures import TRAJECTORY_DECISIONS, experiment_figures, figure_trajectories, rollout_trajectories
 from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
 from uavvlc.report.overrides import canon
-from uavvlc.report.stats import LEVEL, mean_ci, relative_effect, slope_ci, spearman, verdict
+from uavvlc.report.stats import LEVEL, difference, mean_ci, relative_effect, slope_ci, spearman, verdict
 from uavvlc.report.sweep import (
     IGNORED_OVERRIDES,
     IGNORED_PREFIXES,
@@ -106,7 +106,13 @@ DEFINITIONS = f"""\
   printed as `x̄ ± half-width`. n = 1: the interval is undefined and said so. No ok run:
   "{MISSING}", and no number is printed. Curves: at every frame the mean over the ok runs with the
   same t band (where n >= 2); x-axis = frame.
-- **Relative effect of A over B.** e = (ā - b̄)/|b̄|. Dividing by |b̄| keeps the sign of ā - b̄,
+- **Difference of A over B.** Δ = ā - b̄ with Welch's interval Δ ± t(0.975, ν)·sqrt(s_A²/n_A +
+  s_B²/n_B), ν by Welch-Satterthwaite; given for every claim's pair on the reward, rate, power and
+  outage of the steady-state eval.
+- **Relative effect of A over B**, printed only where B's {LEVEL:.0%} interval excludes 0 (the
+  rewards sit near 0: the ceiling scores about -0.005); otherwise the verdict is taken on Δ's
+  interval (reproduced: above 0, not reproduced: below 0) and the claimed size is not judged.
+  e = (ā - b̄)/|b̄|. Dividing by |b̄| keeps the sign of ā - b̄,
   so e > 0 means A's value is larger also when rewards are negative (e = +0.08: A's mean reward
   lies 8% of |b̄| above B's; with negative rewards that is an 8% smaller penalty). Interval
   (Welch-style, no bootstrap): e ± t(0.975, ν)·sqrt(v_A + v_B) with the first-order delta method
@@ -154,28 +160,54 @@ def _pairwise_claim(
                 )
                 verdicts.append("inconclusive")
                 continue
-            parts = []
-            for source, label in SOURCES.items():
-                eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
-                word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2)
-                if source == PRIMARY:
-                    verdicts.append(word)
-                interval = (
-                    f"[{fmt_pct(eff.lo)}, {fmt_pct(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
-                    if eff.lo is not None
-                    else f"interval undefined ({eff.note})"
-                )
-                inside = ""
-                if size is not None and eff.lo is not None:
-                    inside = (
-                        f"; the paper's {fmt_pct(size)} {'lies' if eff.lo <= size <= eff.hi else 'does not lie'} inside"
-                    )
-                parts.append(
-                    f"{label}: e = {fmt_pct(eff.value)} {interval} (n = {eff.n[0]} vs {eff.n[1]}){inside}: **{word}**"
-                )
+            parts = [_pair_part(a, b, source, label, size, verdicts) for source, label in SOURCES.items()]
             lines.append(f"- {name} (reward): " + "; ".join(parts))
-    overall = _overall(verdicts)
-    return Claim(text, lines, overall)
+            lines.append(f"  - {SOURCES[PRIMARY]}, {a_value} - {b_value}: " + _differences(a, b))
+    return Claim(text, lines, _overall(verdicts))
+
+
+def _pair_part(a: Variant, b: Variant, source: str, label: str, size: float | None, verdicts: list[str]) -> str:
+    """One source's effect of A over B on the reward, its verdict appended to ``verdicts`` if primary.
+
+    A percentage only where B's interval excludes 0 (rewards sit near 0: a ratio to a mean that
+    may be 0 says nothing); otherwise the verdict is taken on the absolute difference's sign.
+    """
+    base = b.estimate(source, "reward")
+    diff = difference(a.values(source, "reward"), b.values(source, "reward"))
+    if base.lo is None or base.lo <= 0 <= base.hi:
+        word = verdict(diff.lo, diff.hi, +1)
+        if source == PRIMARY:
+            verdicts.append(word)
+        why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"
+        return f"{label}: Δ = {_interval(diff, fmt)}, no percentage (the reference's interval: {why}): **{word}**"
+    eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
+    word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2)
+    if source == PRIMARY:
+        verdicts.append(word)
+    inside = ""
+    if size is not None and eff.lo is not None:
+        inside = f"; the paper's {fmt_pct(size)} {'lies' if eff.lo <= size <= eff.hi else 'does not lie'} inside"
+    return (
+        f"{label}: e = {fmt_pct(eff.value)} {_interval(eff, fmt_pct, value=False)} "
+        f"(n = {eff.n[0]} vs {eff.n[1]}){inside}: **{word}**"
+    )
+
+
+def _interval(eff, show, value: bool = True) -> str:
+    """``value [lo, hi]`` (or the interval alone), with ν, or why the interval is undefined."""
+    head = f"{show(eff.value)} " if value else ""
+    if eff.lo is None:
+        return f"{head}interval undefined ({eff.note})"
+    return f"{head}[{show(eff.lo)}, {show(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
+
+
+def _differences(a: Variant, b: Variant) -> str:
+    """The absolute differences of the table's metrics on the primary source, Welch intervals."""
+    cells = []
+    for metric in TABLE_METRICS:
+        diff = difference(a.values(PRIMARY, metric), b.values(PRIMARY, metric))
+        cells.append(f"{METRIC_LABEL[metric]} Δ = {_interval(diff, fmt)}")
+    return "; ".join(cells)
 
 
 def _overall(verdicts: list[str]) -> str:

@@ -1,5 +1,5 @@
 """Statistics over seeds without scipy: Student's t (from the regularized incomplete beta
-function), means with t intervals, relative effects, OLS slopes, Spearman's rho and verdicts.
+function), means with t intervals, differences and relative effects, OLS slopes, Spearman's rho and verdicts.
 """
 
 from __future__ import annotations
@@ -141,6 +141,23 @@ def relative_effect(a_values, b_values, level: float = LEVEL) -> Effect:
         return Effect(value, value, value, None, counts, "no spread between seeds: the interval is the point")
     dof = var**2 / (va**2 / (a.n - 1) + vb**2 / (b.n - 1))
     half = t_quantile((1 + level) / 2, dof) * math.sqrt(var)
+    return Effect(value, value - half, value + half, dof, counts)
+
+
+def difference(a_values, b_values, level: float = LEVEL) -> Effect:
+    """ā - b̄ with Welch's interval: ± t(ν)·sqrt(s_A²/n_A + s_B²/n_B), Welch-Satterthwaite ν."""
+    a, b = mean_ci(a_values), mean_ci(b_values)
+    counts = (a.n, b.n)
+    if a.n == 0 or b.n == 0:
+        return Effect(None, None, None, n=counts, note="a variant has no successful runs")
+    value = a.mean - b.mean
+    if a.n < 2 or b.n < 2:
+        return Effect(value, None, None, n=counts, note="n = 1 in a variant: interval undefined")
+    va, vb = a.sd**2 / a.n, b.sd**2 / b.n
+    if va + vb == 0:
+        return Effect(value, value, value, None, counts, "no spread between seeds: the interval is the point")
+    dof = (va + vb) ** 2 / (va**2 / (a.n - 1) + vb**2 / (b.n - 1))
+    half = t_quantile((1 + level) / 2, dof) * math.sqrt(va + vb)
     return Effect(value, value - half, value + half, dof, counts)
 
 
