@@ -1,0 +1,3 @@
+- progress=false
+- train.seeds=3
+- design.jump_start=true

@@ -1,0 +1,3 @@
+- progress=false
+- design.jump_start=true
+- seed=2

@@ -1,0 +1,8 @@
+- progress=false
+- train.seeds=3
+- design.demonstrations=5000
+- design.symmetric_sampling=true
+- design.critic_layer_norm=true
+- design.bc_weight=1.0
+- design.bc_alpha=2.5
+- train.updates_per_decision=1.0
