@@ -115,7 +115,8 @@ def multirun(tmp_path, launcher, sweep, status=0):
     return sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith(".")), done
 
 
-@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+# submitit_local is slow (a job per process, polled): `pytest -m slow` runs it; joblib is the default's
+@pytest.mark.parametrize("launcher", ["joblib", pytest.param("submitit_local", marks=pytest.mark.slow)])
 def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
     folders, _ = multirun(tmp_path, launcher, ["seed=0,1"])
     assert len(folders) == 2
