@@ -277,6 +277,14 @@ def test_a_claim_over_a_reference_near_zero_is_judged_on_the_difference(tmp_path
     )
 
 
+def test_seeds_needed_follow_the_spread_and_the_width():
+    a, b = [-0.9, -1.1], [-1.0, -1.2]  # sample sd 0.1414 each
+    # (1.96 * sqrt(0.02 + 0.02) / 0.06)^2 = 42.7: 43 seeds each for an interval of ± 0.06
+    assert report.seeds_needed(a, b, 0.06) == 43
+    assert report.seeds_needed(a, b, 0.12) == 11  # half the width: a quarter of the seeds (10.7)
+    assert report.seeds_needed([1.0], b, 0.06) is None and report.seeds_needed(a, b, 0.0) is None
+
+
 def test_difference_is_welchs():
     a, b = [1.0, 2.0, 3.0], [4.0, 5.0, 6.0, 7.0]  # sample variances 1 and 5/3
     eff = difference(a, b)

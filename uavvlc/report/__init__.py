@@ -19,7 +19,17 @@ from uavvlc.report.experiments import EXPERIMENTS
 from uavvlc.report.formatting import fmt, fmt_estimate
 from uavvlc.report.markdown import DEFINITIONS, build_report, claims_for, main
 from uavvlc.report.overrides import canon, expand_sweep_value
-from uavvlc.report.stats import difference, mean_ci, relative_effect, slope_ci, spearman, t_cdf, t_quantile, verdict
+from uavvlc.report.stats import (
+    difference,
+    mean_ci,
+    relative_effect,
+    seeds_needed,
+    slope_ci,
+    spearman,
+    t_cdf,
+    t_quantile,
+    verdict,
+)
 from uavvlc.report.sweep import final_window_means, read_sweep
 
 __all__ = [
@@ -37,6 +47,7 @@ __all__ = [
     "mean_ci",
     "read_sweep",
     "relative_effect",
+    "seeds_needed",
     "slope_ci",
     "spearman",
     "t_cdf",

@@ -13,7 +13,16 @@ from uavvlc.report.experiments import EXPERIMENTS, Experiment, PairwiseClaim
 from uavvlc.report.figures import TRAJECTORY_DECISIONS, experiment_figures, figure_trajectories, rollout_trajectories
 from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
 from uavvlc.report.overrides import canon
-from uavvlc.report.stats import LEVEL, difference, mean_ci, relative_effect, slope_ci, spearman, verdict
+from uavvlc.report.stats import (
+    LEVEL,
+    difference,
+    mean_ci,
+    relative_effect,
+    seeds_needed,
+    slope_ci,
+    spearman,
+    verdict,
+)
 from uavvlc.report.sweep import (
     IGNORED_OVERRIDES,
     IGNORED_PREFIXES,
@@ -108,7 +117,10 @@ DEFINITIONS = f"""\
   same t band (where n >= 2); x-axis = frame.
 - **Difference of A over B.** Δ = ā - b̄ with Welch's interval Δ ± t(0.975, ν)·sqrt(s_A²/n_A +
   s_B²/n_B), ν by Welch-Satterthwaite; given for every claim's pair on the reward, rate, power and
-  outage of the steady-state eval.
+  outage of the steady-state eval. Beside it the seeds per variant that the measured spreads
+  need to decide the claim: n = ⌈(1.96·sqrt(s_A² + s_B²)/w)²⌉ for an interval of half-width w,
+  w = half the claimed size (for a direction, of {NO_EFFECT_DIRECTIONAL:.0%}) times |b̄|, or |Δ| where
+  B's interval spans 0.
 - **Relative effect of A over B**, printed only where B's {LEVEL:.0%} interval excludes 0 (the
   rewards sit near 0: the ceiling scores about -0.005); otherwise the verdict is taken on Δ's
   interval (reproduced: above 0, not reproduced: below 0) and the claimed size is not judged.
@@ -163,6 +175,7 @@ def _pairwise_claim(
             parts = [_pair_part(a, b, source, label, size, verdicts) for source, label in SOURCES.items()]
             lines.append(f"- {name} (reward): " + "; ".join(parts))
             lines.append(f"  - {SOURCES[PRIMARY]}, {a_value} - {b_value}: " + _differences(a, b))
+            lines.append(f"  - {_seeds_to_decide(a, b, size)}")
     return Claim(text, lines, _overall(verdicts))
 
 
@@ -199,6 +212,23 @@ def _interval(eff, show, value: bool = True) -> str:
     if eff.lo is None:
         return f"{head}interval undefined ({eff.note})"
     return f"{head}[{show(eff.lo)}, {show(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
+
+
+def _seeds_to_decide(a: Variant, b: Variant, size: float | None) -> str:
+    """How many seeds per variant the primary source's spread needs to decide the claim."""
+    a_values, b_values = a.values(PRIMARY, "reward"), b.values(PRIMARY, "reward")
+    base, diff = mean_ci(b_values), difference(a_values, b_values)
+    if base.lo is not None and not base.lo <= 0 <= base.hi:
+        width = (size or NO_EFFECT_DIRECTIONAL) / 2 * abs(base.mean)
+        goal = f"{fmt_pct((size or NO_EFFECT_DIRECTIONAL) / 2)} of the reference's |mean|, half the claimed size"
+    else:
+        width = abs(diff.value) if diff.value is not None else 0.0
+        goal = "the measured |Δ|, to tell its sign"
+    n = seeds_needed(a_values, b_values, width)
+    if n is None:
+        return "seeds to decide: undefined (fewer than 2 ok runs in a variant, or no difference to resolve)"
+    now = f"now {diff.n[0]} vs {diff.n[1]}"
+    return f"seeds to decide: about {n} per variant (Δ's interval at ± {fmt(width)}, {goal}; {now})"
 
 
 def _differences(a: Variant, b: Variant) -> str:

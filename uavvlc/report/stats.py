@@ -161,6 +161,19 @@ def difference(a_values, b_values, level: float = LEVEL) -> Effect:
     return Effect(value, value - half, value + half, dof, counts)
 
 
+def seeds_needed(a_values, b_values, half_width: float, level: float = LEVEL) -> int | None:
+    """Seeds per variant for Δ's interval to shrink to ``half_width`` at the measured spreads.
+
+    n = ceil((z · sqrt(s_A² + s_B²) / half_width)²), z the normal quantile (the t quantile's
+    limit: n is large wherever it matters); None without two values in each or a positive width.
+    """
+    a, b = mean_ci(a_values), mean_ci(b_values)
+    if a.sd is None or b.sd is None or not half_width > 0:
+        return None
+    z = statistics.NormalDist().inv_cdf((1 + level) / 2)
+    return max(2, math.ceil((z * math.sqrt(a.sd**2 + b.sd**2) / half_width) ** 2))
+
+
 def slope_ci(x, y, level: float = LEVEL) -> Effect:
     """OLS slope of y on x with the t interval, n - 2 degrees of freedom."""
     pairs = [(float(u), float(v)) for u, v in zip(x, y, strict=True) if math.isfinite(u) and math.isfinite(v)]
