@@ -1,0 +1,4 @@
+- scenario.comp=True
+- +experiment=comp
+- budget=standard
+- seed=1

@@ -1,0 +1,4 @@
+- scenario.comp=False
+- +experiment=comp
+- budget=standard
+- seed=1
