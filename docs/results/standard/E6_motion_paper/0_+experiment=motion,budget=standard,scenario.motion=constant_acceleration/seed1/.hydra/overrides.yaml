@@ -1,0 +1,4 @@
+- scenario.motion=constant_acceleration
+- +experiment=motion
+- budget=standard
+- seed=1

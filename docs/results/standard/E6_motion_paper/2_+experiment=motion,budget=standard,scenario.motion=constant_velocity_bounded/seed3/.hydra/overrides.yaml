@@ -1,0 +1,4 @@
+- scenario.motion=constant_velocity_bounded
+- +experiment=motion
+- budget=standard
+- seed=3
