@@ -118,9 +118,10 @@ DEFINITIONS = f"""\
 - **Difference of A over B.** Δ = ā - b̄ with Welch's interval Δ ± t(0.975, ν)·sqrt(s_A²/n_A +
   s_B²/n_B), ν by Welch-Satterthwaite; given for every claim's pair on the reward, rate, power and
   outage of the steady-state eval. Beside it the seeds per variant that the measured spreads
-  need to decide the claim: n = ⌈(1.96·sqrt(s_A² + s_B²)/w)²⌉ for an interval of half-width w,
-  w = half the claimed size (for a direction, of {NO_EFFECT_DIRECTIONAL:.0%}) times |b̄|, or |Δ| where
-  B's interval spans 0.
+  need for Δ's interval to reach a half-width w (a guide to what deciding the claim costs: an
+  interval that narrow can still straddle 0 or the claimed size when the mean sits near them):
+  n = ⌈(1.96·sqrt(s_A² + s_B²)/w)²⌉, w = half the claimed size (for a direction, of
+  {NO_EFFECT_DIRECTIONAL:.0%}) times |b̄|, or |Δ| where B's interval spans 0.
 - **Relative effect of A over B**, printed only where B's {LEVEL:.0%} interval excludes 0 (the
   rewards sit near 0: the ceiling scores about -0.005); otherwise the verdict is taken on Δ's
   interval (reproduced: above 0, not reproduced: below 0) and the claimed size is not judged.
@@ -226,9 +227,9 @@ def _seeds_to_decide(a: Variant, b: Variant, size: float | None) -> str:
         goal = "the measured |Δ|, to tell its sign"
     n = seeds_needed(a_values, b_values, width)
     if n is None:
-        return "seeds to decide: undefined (fewer than 2 ok runs in a variant, or no difference to resolve)"
+        return "seeds for the interval: undefined (fewer than 2 ok runs in a variant, or no difference to resolve)"
     now = f"now {diff.n[0]} vs {diff.n[1]}"
-    return f"seeds to decide: about {n} per variant (Δ's interval at ± {fmt(width)}, {goal}; {now})"
+    return f"seeds for Δ's interval to reach ± {fmt(width)} ({goal}): about {n} per variant ({now})"
 
 
 def _differences(a: Variant, b: Variant) -> str:
