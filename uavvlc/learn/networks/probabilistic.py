@@ -69,17 +69,7 @@ def make_q_critic(
 ) -> TensorDictModule:
     """SAC's ``Q_f`` on the observations and the executed action, writing ``("agents", "state_action_value")``;
     ``layer_norm``: a LayerNorm before every hidden activation."""
-    n_agents, obs_dim = env.full_observation_spec_unbatched[OBS].shape[-2:]
-    net = MultiAgentStackedMLP(
-        obs_dim + env.cfg.action_dim,
-        1,
-        n_agents,
-        centralized=centralised,
-        share_params=False,
-        num_cells=hidden,
-        device=env.device,
-        layer_norm=layer_norm,
-    )
+    net = _value_net(env, env.cfg.action_dim, hidden, centralised, layer_norm)
     if split.full:
         return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[STATE_ACTION_VALUE])
     merge = TensorDictModule(ExecutedAction(split), in_keys=[HEURISTIC_ACTION, ACTION], out_keys=[EXECUTED_ACTION])
@@ -90,9 +80,15 @@ def make_q_critic(
 
 def make_v_critic(env, hidden: list[int], centralised: bool, layer_norm: bool = False) -> TensorDictModule:
     """PPO's ``V_f`` on the observations, writing ``("agents", "state_value")``; ``layer_norm`` as above."""
+    net = _value_net(env, 0, hidden, centralised, layer_norm)
+    return TensorDictModule(net, in_keys=[OBS], out_keys=[STATE_VALUE])
+
+
+def _value_net(env, extra_inputs: int, hidden: list[int], centralised: bool, layer_norm: bool):
+    """One value per agent on its observation and ``extra_inputs`` more features (the action's)."""
     n_agents, obs_dim = env.full_observation_spec_unbatched[OBS].shape[-2:]
-    net = MultiAgentStackedMLP(
-        obs_dim,
+    return MultiAgentStackedMLP(
+        obs_dim + extra_inputs,
         1,
         n_agents,
         centralized=centralised,
@@ -101,4 +97,3 @@ def make_v_critic(env, hidden: list[int], centralised: bool, layer_norm: bool = 
         device=env.device,
         layer_norm=layer_norm,
     )
-    return TensorDictModule(net, in_keys=[OBS], out_keys=[STATE_VALUE])
