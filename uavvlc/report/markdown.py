@@ -188,7 +188,7 @@ def _pair_part(a: Variant, b: Variant, source: str, label: str, size: float | No
     """
     base = b.estimate(source, "reward")
     diff = difference(a.values(source, "reward"), b.values(source, "reward"))
-    if base.lo is None or base.lo <= 0 <= base.hi:
+    if not _excludes_zero(base):
         word = verdict(diff.lo, diff.hi, +1)
         if source == PRIMARY:
             verdicts.append(word)
@@ -215,13 +215,19 @@ def _interval(eff, show, value: bool = True) -> str:
     return f"{head}[{show(eff.lo)}, {show(eff.hi)}]" + (f", ν = {eff.dof:.1f}" if eff.dof else "")
 
 
+def _excludes_zero(estimate) -> bool:
+    """Whether an estimate's interval lies on one side of 0 (a percentage of its mean says something)."""
+    return estimate.lo is not None and not estimate.lo <= 0 <= estimate.hi
+
+
 def _seeds_to_decide(a: Variant, b: Variant, size: float | None) -> str:
-    """How many seeds per variant the primary source's spread needs to decide the claim."""
+    """The seeds per variant for Δ's interval (primary source) to shrink to the width that can judge the claim."""
     a_values, b_values = a.values(PRIMARY, "reward"), b.values(PRIMARY, "reward")
-    base, diff = mean_ci(b_values), difference(a_values, b_values)
-    if base.lo is not None and not base.lo <= 0 <= base.hi:
-        width = (size or NO_EFFECT_DIRECTIONAL) / 2 * abs(base.mean)
-        goal = f"{fmt_pct((size or NO_EFFECT_DIRECTIONAL) / 2)} of the reference's |mean|, half the claimed size"
+    base, diff = b.estimate(PRIMARY, "reward"), difference(a_values, b_values)
+    if _excludes_zero(base):
+        half_size = (size or NO_EFFECT_DIRECTIONAL) / 2
+        width = half_size * abs(base.mean)
+        goal = f"{fmt_pct(half_size)} of the reference's |mean|, half the claimed size"
     else:
         width = abs(diff.value) if diff.value is not None else 0.0
         goal = "the measured |Δ|, to tell its sign"
