@@ -213,12 +213,28 @@ def test_slope_ci_ols():
         (-0.2, -0.01, +1, None, "not reproduced"),
         (-0.1, 0.3, +1, None, "inconclusive"),
         (-0.02, 0.03, +1, 0.04, "not reproduced"),  # clearly no effect of the claimed size
+        (0.01, 0.03, +1, 0.04, "reproduced"),  # a direction claim: any effect on its side
+        (0.05, 0.30, +1, 0.04, "reproduced"),
         (-0.3, -0.1, -1, None, "reproduced"),
         (None, None, +1, None, "inconclusive"),
     ],
 )
 def test_verdict(lo, hi, direction, margin, word):
     assert verdict(lo, hi, direction, margin) == word
+
+
+@pytest.mark.parametrize(
+    "lo,hi,direction,word",
+    [
+        (0.01, 0.03, +1, "not reproduced"),  # the sign holds, under half the claimed size (0.04)
+        (0.01, 0.05, +1, "reproduced"),  # the claimed size's half is not excluded
+        (-0.03, -0.01, -1, "not reproduced"),
+        (-0.02, 0.03, +1, "not reproduced"),
+        (-0.02, 0.05, +1, "inconclusive"),
+    ],
+)
+def test_verdict_of_a_claimed_size(lo, hi, direction, word):
+    assert verdict(lo, hi, direction, 0.04, sized=True) == word
 
 
 def test_sweep_values_and_canonical_numbers():
@@ -248,6 +264,7 @@ def test_final_window_is_the_last_tenth():
         ([-1.10, -1.11, -1.09], [-1.00, -1.01, -0.99], "not reproduced"),  # -10%, tight
         ([-0.5, -1.5, -0.9], [-1.0, -0.4, -1.6], "inconclusive"),  # noisy
         ([-1.001, -1.000, -0.999], [-1.000, -1.001, -0.999], "not reproduced"),  # clearly no effect
+        ([-0.980, -0.981, -0.979], [-1.000, -1.001, -0.999], "not reproduced"),  # +2%, tight: under half of +8%
     ],
 )
 def test_motion_claim_verdicts(tmp_path, ca, cv, word):

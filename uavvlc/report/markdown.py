@@ -136,7 +136,8 @@ DEFINITIONS = f"""\
   Spearman's rank correlation ρ of the variant means with x (descriptive, no interval).
 - **Verdict.** *reproduced*: the {LEVEL:.0%} interval excludes 0 on the claimed side; *not
   reproduced*: it excludes 0 on the other side, or it lies inside (-c/2, +c/2), a clearly
-  smaller effect than claimed; c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
+  smaller effect than claimed (for a claimed size, also an interval above 0 but below c/2: the
+  sign holds, the size does not); c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
   direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3: of the relative effect; E1, E2: of the
   mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
   the interval is undefined or a variant it needs has no ok run. The verdict is taken on the
@@ -195,7 +196,7 @@ def _pair_part(a: Variant, b: Variant, source: str, label: str, size: float | No
         why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"
         return f"{label}: Δ = {_interval(diff, fmt)}, no percentage (the reference's interval: {why}): **{word}**"
     eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
-    word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2)
+    word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2, sized=size is not None)
     if source == PRIMARY:
         verdicts.append(word)
     inside = ""

@@ -217,14 +217,31 @@ def spearman(x, y) -> float | None:
     return None if sxx == 0 or syy == 0 else sxy / math.sqrt(sxx * syy)
 
 
-def verdict(lo: float | None, hi: float | None, direction: int, margin: float | None = None) -> str:
+def verdict(
+    lo: float | None, hi: float | None, direction: int, margin: float | None = None, sized: bool = False
+) -> str:
     """ "reproduced" / "not reproduced" / "inconclusive" for a claim that the effect has sign ``direction``.
 
     reproduced: the interval excludes 0 on the claimed side; not reproduced: it excludes 0 on the
     other side, or (with a ``margin``, half the claimed size) it lies inside (-margin, +margin).
+    A ``sized`` claim (the paper's +12%, +8%) whose interval lies on the claimed side but entirely
+    below the margin is not reproduced either: the sign holds, the size does not.
     """
     if lo is None or hi is None:
         return "inconclusive"
+    if (
+        margin is not None
+        and sized
+        and ((direction > 0 and 0 < lo and hi < margin) or (direction < 0 and -margin < lo and hi < 0))
+    ):
+        return "not reproduced"
+    if (direction > 0 and lo > 0) or (direction < 0 and hi < 0):
+        return "reproduced"
+    if (direction > 0 and hi < 0) or (direction < 0 and lo > 0):
+        return "not reproduced"
+    if margin is not None and -margin < lo and hi < margin:
+        return "not reproduced"
+    return "inconclusive"
     if (direction > 0 and lo > 0) or (direction < 0 and hi < 0):
         return "reproduced"
     if (direction > 0 and hi < 0) or (direction < 0 and lo > 0):
