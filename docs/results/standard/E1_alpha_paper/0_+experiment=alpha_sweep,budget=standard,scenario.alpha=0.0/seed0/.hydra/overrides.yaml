@@ -1,0 +1,4 @@
+- scenario.alpha=0.0
+- +experiment=alpha_sweep
+- budget=standard
+- seed=0

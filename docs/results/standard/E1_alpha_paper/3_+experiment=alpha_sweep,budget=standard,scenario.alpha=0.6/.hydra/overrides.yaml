@@ -1,0 +1,3 @@
+- scenario.alpha=0.6
+- +experiment=alpha_sweep
+- budget=standard

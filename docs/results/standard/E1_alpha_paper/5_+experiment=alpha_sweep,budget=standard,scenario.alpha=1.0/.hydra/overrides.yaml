@@ -1,0 +1,3 @@
+- scenario.alpha=1.0
+- +experiment=alpha_sweep
+- budget=standard
