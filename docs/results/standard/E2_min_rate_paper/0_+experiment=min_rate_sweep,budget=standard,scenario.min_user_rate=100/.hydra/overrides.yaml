@@ -1,0 +1,3 @@
+- scenario.min_user_rate=100
+- +experiment=min_rate_sweep
+- budget=standard

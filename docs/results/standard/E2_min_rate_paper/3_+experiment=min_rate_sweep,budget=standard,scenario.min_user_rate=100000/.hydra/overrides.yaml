@@ -1,0 +1,3 @@
+- scenario.min_user_rate=100000
+- +experiment=min_rate_sweep
+- budget=standard

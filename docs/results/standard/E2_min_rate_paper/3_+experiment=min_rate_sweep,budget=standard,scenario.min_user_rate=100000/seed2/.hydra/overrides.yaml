@@ -1,0 +1,4 @@
+- scenario.min_user_rate=100000
+- +experiment=min_rate_sweep
+- budget=standard
+- seed=2
