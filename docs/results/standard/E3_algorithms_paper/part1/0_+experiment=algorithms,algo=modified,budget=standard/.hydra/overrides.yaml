@@ -1,0 +1,3 @@
+- algo=modified
+- +experiment=algorithms
+- budget=standard

@@ -1,0 +1,3 @@
+- algo=modified_team
+- +experiment=algorithms
+- budget=standard

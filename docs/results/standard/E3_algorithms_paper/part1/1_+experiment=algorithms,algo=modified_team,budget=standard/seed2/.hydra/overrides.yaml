@@ -1,0 +1,4 @@
+- algo=modified_team
+- +experiment=algorithms
+- budget=standard
+- seed=2

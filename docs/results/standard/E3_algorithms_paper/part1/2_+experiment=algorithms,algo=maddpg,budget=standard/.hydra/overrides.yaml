@@ -1,0 +1,3 @@
+- algo=maddpg
+- +experiment=algorithms
+- budget=standard

@@ -1,0 +1,4 @@
+- algo=maddpg
+- +experiment=algorithms
+- budget=standard
+- seed=1

@@ -1,0 +1,3 @@
+- algo=dec_maddpg
+- +experiment=algorithms
+- budget=standard

@@ -1,0 +1,4 @@
+- algo=dec_maddpg
+- +experiment=algorithms
+- budget=standard
+- seed=1

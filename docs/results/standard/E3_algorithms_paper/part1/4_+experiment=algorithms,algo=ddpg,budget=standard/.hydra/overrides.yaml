@@ -1,0 +1,3 @@
+- algo=ddpg
+- +experiment=algorithms
+- budget=standard

@@ -1,0 +1,4 @@
+- algo=ddpg
+- +experiment=algorithms
+- budget=standard
+- seed=4
