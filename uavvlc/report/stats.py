@@ -229,22 +229,11 @@ def verdict(
     """
     if lo is None or hi is None:
         return "inconclusive"
-    if (
-        margin is not None
-        and sized
-        and ((direction > 0 and 0 < lo and hi < margin) or (direction < 0 and -margin < lo and hi < 0))
-    ):
-        return "not reproduced"
-    if (direction > 0 and lo > 0) or (direction < 0 and hi < 0):
-        return "reproduced"
-    if (direction > 0 and hi < 0) or (direction < 0 and lo > 0):
-        return "not reproduced"
-    if margin is not None and -margin < lo and hi < margin:
-        return "not reproduced"
-    return "inconclusive"
-    if (direction > 0 and lo > 0) or (direction < 0 and hi < 0):
-        return "reproduced"
-    if (direction > 0 and hi < 0) or (direction < 0 and lo > 0):
+    # the interval on the claimed side, as (near, far) ends measured along ``direction``
+    near, far = (lo, hi) if direction > 0 else (-hi, -lo)
+    if near > 0:
+        return "not reproduced" if sized and margin is not None and far < margin else "reproduced"
+    if far < 0:
         return "not reproduced"
     if margin is not None and -margin < lo and hi < margin:
         return "not reproduced"
