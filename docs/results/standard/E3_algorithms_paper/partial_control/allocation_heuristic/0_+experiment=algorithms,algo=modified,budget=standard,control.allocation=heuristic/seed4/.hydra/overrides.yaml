@@ -1,0 +1,5 @@
+- algo=modified
+- +experiment=algorithms
+- budget=standard
+- control.allocation=heuristic
+- seed=4

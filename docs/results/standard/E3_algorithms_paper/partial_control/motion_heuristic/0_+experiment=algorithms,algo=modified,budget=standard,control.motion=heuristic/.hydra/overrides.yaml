@@ -1,0 +1,4 @@
+- algo=modified
+- +experiment=algorithms
+- budget=standard
+- control.motion=heuristic

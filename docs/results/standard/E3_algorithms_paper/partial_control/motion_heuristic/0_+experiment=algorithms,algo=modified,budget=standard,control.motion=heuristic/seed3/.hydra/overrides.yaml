@@ -1,0 +1,5 @@
+- algo=modified
+- +experiment=algorithms
+- budget=standard
+- control.motion=heuristic
+- seed=3
