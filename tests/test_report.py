@@ -358,6 +358,60 @@ def test_algorithms_claim_needs_every_baseline(tmp_path):
     assert families.verdict == "inconclusive" and "no ok runs of masac" in families.lines[0]
 
 
+def grid_sweep(root: Path, final_of) -> Path:
+    """E5's 16 cells, 3 seeds each; ``final_of(f, m, alpha, comp)`` -> the run's numbers (jittered by seed)."""
+    num = 0
+    for f in (3, 5):
+        for m in (9, 15):
+            for alpha in (0.2, 0.8):
+                for comp in (True, False):
+                    for seed in range(3):
+                        cell = [f"scenario.num_uavs={f}", f"scenario.num_users={m}", f"scenario.alpha={alpha}"]
+                        overrides = [*cell, f"scenario.comp={comp}", f"seed={seed}", "+experiment=grid"]
+                        final = {"reward": -1.0} | final_of(f, m, alpha, comp)
+                        write_job(
+                            root,
+                            f"{num}_j",
+                            overrides,
+                            seed=seed,
+                            experiment="grid",
+                            final={k: v * (1 + 0.01 * (seed - 1)) for k, v in final.items()},
+                            scenario={"num_uavs": f, "num_users": m, "alpha": alpha, "comp": comp},
+                        )
+                        num += 1
+    return root
+
+
+def test_grid_claims_compare_each_cell_on_rate_and_power(tmp_path):
+    # F = 5 serves more rate everywhere; CoMP spends less power everywhere; CoMP's rate is higher
+    # in every cell but one (F = 3, M = 9, alpha = 0.2), where it is lower: not reproduced
+    def final_of(f, m, alpha, comp):
+        worse = (f, m, alpha) == (3, 9, 0.2)
+        rate = 10.0 * f + m + (2.0 if comp != worse else 0.0)
+        return {"total_rate_mbps": rate, "total_power_w": 20.0 - (5.0 if comp else 0.0)}
+
+    variants = read_sweep(grid_sweep(tmp_path, final_of)).variants["grid"]
+    uavs, power, rate = claims_for(report.EXPERIMENTS["grid"], variants)
+    assert uavs.verdict == "reproduced" and power.verdict == "reproduced"
+    assert rate.verdict == "not reproduced"
+    primary = {}  # claim -> the steady-state verdict of each pair
+    for claim in (uavs, power, rate):  # one pair per combination of the other three factors
+        pairs = [line.split("; episode-mean eval")[0] for line in claim.lines if line.startswith("- [")]
+        primary[claim.text] = [pair.rsplit("**", 2)[-2] for pair in pairs]
+    assert primary[uavs.text] == primary[power.text] == ["reproduced"] * 8
+    assert sorted(primary[rate.text]) == ["not reproduced"] + ["reproduced"] * 7
+    assert "scenario.num_uavs=5 over scenario.num_uavs=3 (total rate (Mb/s))" in uavs.lines[0]
+    assert any("[scenario.num_users=15, scenario.alpha=0.8, scenario.comp=true] " in line for line in uavs.lines)
+    bad = next(line for line in rate.lines if "scenario.num_uavs=3, scenario.num_users=9, scenario.alpha=0.2]" in line)
+    assert bad.split("; episode-mean eval")[0].endswith("**not reproduced**")
+    # power: CoMP's 15 W against 20 W, e = -25%, on the claimed (smaller) side
+    assert "e = -25.0%" in power.lines[0] and "power (W)" in power.lines[0]
+    # a larger power under CoMP would be against the claim
+    flipped = read_sweep(grid_sweep(tmp_path / "flipped", lambda f, m, a, c: {"total_power_w": 20.0 + 5.0 * c}))
+    (_, power_flipped, _) = claims_for(report.EXPERIMENTS["grid"], flipped.variants["grid"])
+    assert power_flipped.verdict == "not reproduced"
+
+
 # ---------------------------------------------------------------------------------------------
 # the whole report
 # ---------------------------------------------------------------------------------------------

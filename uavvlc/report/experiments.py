@@ -18,12 +18,18 @@ from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
 
 @dataclass(frozen=True)
 class PairwiseClaim:
-    """``better`` earns more reward than each of ``against``, by about ``size`` (None: a direction only)."""
+    """``better`` beats each of ``against`` on ``metric`` (``direction`` +1: a larger value, -1: a
+    smaller one), by about ``size`` (None: a direction only). The values are ``factor``'s (None:
+    the experiment's first factor); the experiment's other factors are held fixed, one comparison
+    per combination of their values (E5's grid)."""
 
     text: str
     better: str
     against: tuple[str, ...]
     size: float | None = None
+    metric: str = "reward"
+    direction: int = +1
+    factor: str | None = None
 
 
 @dataclass(frozen=True)
@@ -153,6 +159,30 @@ EXPERIMENTS = {
             ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
             ("scenario.num_uavs", "scenario.num_users", "scenario.alpha", "scenario.comp"),
             Figure("grid", "E5: rate against power"),
+            (
+                PairwiseClaim(
+                    "The total rate rises with the number of UAVs (E5: F = 5 over F = 3 at each M, alpha and CoMP).",
+                    "5",
+                    ("3",),
+                    metric="total_rate_mbps",
+                    factor="scenario.num_uavs",
+                ),
+                PairwiseClaim(
+                    "CoMP uses less power than non-CoMP (E5: at each F, M and alpha).",
+                    "true",
+                    ("false",),
+                    metric="total_power_w",
+                    direction=-1,
+                    factor="scenario.comp",
+                ),
+                PairwiseClaim(
+                    "CoMP raises the total rate over non-CoMP (E5: at each F, M and alpha).",
+                    "true",
+                    ("false",),
+                    metric="total_rate_mbps",
+                    factor="scenario.comp",
+                ),
+            ),
         ),
         Experiment(
             "E6",

@@ -131,6 +131,11 @@ DEFINITIONS = f"""\
   (Welch-style, no bootstrap): e ± t(0.975, ν)·sqrt(v_A + v_B) with the first-order delta method
   for ā/b̄, v_A = s_A²/(n_A·b̄²), v_B = ā²·s_B²/(n_B·b̄⁴), and the Welch-Satterthwaite degrees of
   freedom ν = (v_A + v_B)² / (v_A²/(n_A-1) + v_B²/(n_B-1)); it needs n_A, n_B >= 2.
+- **Pairs on another metric** (E5). E5's claims compare the total rate or the power instead of
+  the reward, one pair per combination of the grid's other factors (F = 5 over F = 3 at each M,
+  alpha and CoMP; CoMP over non-CoMP at each F, M and alpha), by the same Δ, e and verdict; the
+  power claim is one of a smaller value (its claimed side is e < 0). The claim's verdict is
+  *reproduced* only where every pair's is, *not reproduced* where any pair's is.
 - **Trend** (E1, E2). The OLS slope of the runs' values (one point per ok run, seeds pooled)
   against x (E1: alpha; E2: log10 R_min), with the interval slope ± t(0.975, n-2)·SE; beside it
   Spearman's rank correlation ρ of the variant means with x (descriptive, no interval).
@@ -138,7 +143,7 @@ DEFINITIONS = f"""\
   reproduced*: it excludes 0 on the other side, or it lies inside (-c/2, +c/2), a clearly
   smaller effect than claimed (for a claimed size, also an interval above 0 but below c/2: the
   sign holds, the size does not); c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
-  direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3: of the relative effect; E1, E2: of the
+  direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3, E5: of the relative effect; E1, E2: of the
   mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
   the interval is undefined or a variant it needs has no ok run. The verdict is taken on the
   steady-state eval; the episode-mean eval's and the training final window's (the paper's
@@ -153,55 +158,57 @@ class Claim:
     verdict: str
 
 
-def _pairwise_claim(
-    variants: list[Variant], exp: Experiment, a_value, b_values, text: str, size: float | None
-) -> Claim:
-    factor = exp.factors[0]
+def _pairwise_claim(variants: list[Variant], exp: Experiment, claim: PairwiseClaim) -> Claim:
+    factor = claim.factor or exp.factors[0]
+    others = [f for f in exp.factors if f != factor]  # held fixed: one comparison per combination
     contexts: dict[tuple, dict[str, Variant]] = {}
     for variant in variants:
         context = tuple((k, v) for k, v in variant.key if k not in exp.override_keys)
+        context += tuple((f, canon(variant.factor_values.get(f))) for f in others)
         contexts.setdefault(context, {})[canon(variant.factor_values.get(factor))] = variant
+    shown = (lambda value: f"{factor}={value}") if others else str
     lines, verdicts = [], []
     for context, by_value in contexts.items():
-        a = by_value.get(canon(a_value))
+        a = by_value.get(canon(claim.better))
         prefix = f"[{', '.join(f'{k}={v}' for k, v in context)}] " if len(contexts) > 1 else ""
-        for b_value in b_values:
+        for b_value in claim.against:
             b = by_value.get(canon(b_value))
-            name = f"{prefix}{a_value} over {b_value}"
+            name = f"{prefix}{shown(claim.better)} over {shown(b_value)}"
             if a is None or b is None or not a.ok_jobs or not b.ok_jobs:
-                lines.append(
-                    f"- {name}: no ok runs of {a_value if a is None or not a.ok_jobs else b_value}: **inconclusive**"
-                )
+                absent = claim.better if a is None or not a.ok_jobs else b_value
+                lines.append(f"- {name}: no ok runs of {shown(absent)}: **inconclusive**")
                 verdicts.append("inconclusive")
                 continue
-            parts = [_pair_part(a, b, source, label, size, verdicts) for source, label in SOURCES.items()]
-            lines.append(f"- {name} (reward): " + "; ".join(parts))
-            lines.append(f"  - {SOURCES[PRIMARY]}, {a_value} - {b_value}: " + _differences(a, b))
-            lines.append(f"  - {_seeds_to_decide(a, b, size)}")
-    return Claim(text, lines, _overall(verdicts))
+            parts = [_pair_part(a, b, source, label, claim, verdicts) for source, label in SOURCES.items()]
+            lines.append(f"- {name} ({METRIC_LABEL[claim.metric]}): " + "; ".join(parts))
+            lines.append(f"  - {SOURCES[PRIMARY]}, {claim.better} - {b_value}: " + _differences(a, b))
+            lines.append(f"  - {_seeds_to_decide(a, b, claim)}")
+    return Claim(claim.text, lines, _overall(verdicts))
 
 
-def _pair_part(a: Variant, b: Variant, source: str, label: str, size: float | None, verdicts: list[str]) -> str:
-    """One source's effect of A over B on the reward, its verdict appended to ``verdicts`` if primary.
+def _pair_part(a: Variant, b: Variant, source: str, label: str, claim: PairwiseClaim, verdicts: list[str]) -> str:
+    """One source's effect of A over B on the claim's metric, its verdict appended to ``verdicts`` if primary.
 
     A percentage only where B's interval excludes 0 (rewards sit near 0: a ratio to a mean that
     may be 0 says nothing); otherwise the verdict is taken on the absolute difference's sign.
     """
-    base = b.estimate(source, "reward")
-    diff = difference(a.values(source, "reward"), b.values(source, "reward"))
+    a_values, b_values = a.values(source, claim.metric), b.values(source, claim.metric)
+    base, diff = b.estimate(source, claim.metric), difference(a_values, b_values)
     if not _excludes_zero(base):
-        word = verdict(diff.lo, diff.hi, +1)
+        word = verdict(diff.lo, diff.hi, claim.direction)
         if source == PRIMARY:
             verdicts.append(word)
         why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"
         return f"{label}: Δ = {_interval(diff, fmt)}, no percentage (the reference's interval: {why}): **{word}**"
-    eff = relative_effect(a.values(source, "reward"), b.values(source, "reward"))
-    word = verdict(eff.lo, eff.hi, +1, (size or NO_EFFECT_DIRECTIONAL) / 2, sized=size is not None)
+    eff = relative_effect(a_values, b_values)
+    half_size = (claim.size or NO_EFFECT_DIRECTIONAL) / 2
+    word = verdict(eff.lo, eff.hi, claim.direction, half_size, sized=claim.size is not None)
     if source == PRIMARY:
         verdicts.append(word)
     inside = ""
-    if size is not None and eff.lo is not None:
-        inside = f"; the paper's {fmt_pct(size)} {'lies' if eff.lo <= size <= eff.hi else 'does not lie'} inside"
+    if claim.size is not None and eff.lo is not None:
+        where = "lies" if eff.lo <= claim.size <= eff.hi else "does not lie"
+        inside = f"; the paper's {fmt_pct(claim.size)} {where} inside"
     return (
         f"{label}: e = {fmt_pct(eff.value)} {_interval(eff, fmt_pct, value=False)} "
         f"(n = {eff.n[0]} vs {eff.n[1]}){inside}: **{word}**"
@@ -221,12 +228,12 @@ def _excludes_zero(estimate) -> bool:
     return estimate.lo is not None and not estimate.lo <= 0 <= estimate.hi
 
 
-def _seeds_to_decide(a: Variant, b: Variant, size: float | None) -> str:
+def _seeds_to_decide(a: Variant, b: Variant, claim: PairwiseClaim) -> str:
     """The seeds per variant for Δ's interval (primary source) to shrink to the width that can judge the claim."""
-    a_values, b_values = a.values(PRIMARY, "reward"), b.values(PRIMARY, "reward")
-    base, diff = b.estimate(PRIMARY, "reward"), difference(a_values, b_values)
+    a_values, b_values = a.values(PRIMARY, claim.metric), b.values(PRIMARY, claim.metric)
+    base, diff = b.estimate(PRIMARY, claim.metric), difference(a_values, b_values)
     if _excludes_zero(base):
-        half_size = (size or NO_EFFECT_DIRECTIONAL) / 2
+        half_size = (claim.size or NO_EFFECT_DIRECTIONAL) / 2
         width = half_size * abs(base.mean)
         goal = f"{fmt_pct(half_size)} of the reference's |mean|, half the claimed size"
     else:
@@ -310,7 +317,7 @@ def claims_for(exp: Experiment, variants: list[Variant]) -> list[Claim]:
     out = []
     for claim in exp.claims:
         if isinstance(claim, PairwiseClaim):
-            out.append(_pairwise_claim(variants, exp, claim.better, list(claim.against), claim.text, claim.size))
+            out.append(_pairwise_claim(variants, exp, claim))
         else:
             out.append(_trend_claim(variants, exp, claim.metric, claim.direction, claim.text, claim.log_x))
     return out
