@@ -412,6 +412,25 @@ def test_grid_claims_compare_each_cell_on_rate_and_power(tmp_path):
     assert power_flipped.verdict == "not reproduced"
 
 
+def test_a_claim_over_several_pairs_is_refuted_only_at_the_family_level(tmp_path):
+    # E6 has two pairs (K = 2). Against both velocity models acceleration scores Δ = -0.13 at a
+    # spread where Δ's 95% interval (± 0.113) excludes 0 but its 97.5% (Bonferroni) one doesn't
+    cv = [0.0, 0.05, -0.05]  # B's interval spans 0: the verdict is on Δ
+    ca = [v - 0.13 for v in cv]
+    pair = difference(ca, cv)
+    family = difference(ca, cv, 1 - 0.05 / 2)
+    assert pair.hi < 0 < family.hi  # the construction holds
+    sweep = read_sweep(motion_sweep(tmp_path, ca, cv))
+    (claim,) = claims_for(report.EXPERIMENTS["motion"], sweep.variants["motion"])
+    pairs = [line.split("; episode-mean eval")[0] for line in claim.lines if line.startswith("- ")]
+    assert all(pair.endswith("**not reproduced**") for pair in pairs)  # each at 95%
+    assert claim.verdict == "inconclusive" and "97.50% (Bonferroni)" in claim.note
+    # a wider effect is refuted at the family level too
+    sweep = read_sweep(motion_sweep(tmp_path / "wide", [v - 0.3 for v in cv], cv))
+    (claim,) = claims_for(report.EXPERIMENTS["motion"], sweep.variants["motion"])
+    assert claim.verdict == "not reproduced"
+
+
 # ---------------------------------------------------------------------------------------------
 # the whole report
 # ---------------------------------------------------------------------------------------------

@@ -134,8 +134,7 @@ DEFINITIONS = f"""\
 - **Pairs on another metric** (E5). E5's claims compare the total rate or the power instead of
   the reward, one pair per combination of the grid's other factors (F = 5 over F = 3 at each M,
   alpha and CoMP; CoMP over non-CoMP at each F, M and alpha), by the same Δ, e and verdict; the
-  power claim is one of a smaller value (its claimed side is e < 0). The claim's verdict is
-  *reproduced* only where every pair's is, *not reproduced* where any pair's is.
+  power claim is one of a smaller value (its claimed side is e < 0).
 - **Trend** (E1, E2). The OLS slope of the runs' values (one point per ok run, seeds pooled)
   against x (E1: alpha; E2: log10 R_min), with the interval slope ± t(0.975, n-2)·SE; beside it
   Spearman's rank correlation ρ of the variant means with x (descriptive, no interval).
@@ -147,7 +146,11 @@ DEFINITIONS = f"""\
   mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
   the interval is undefined or a variant it needs has no ok run. The verdict is taken on the
   steady-state eval; the episode-mean eval's and the training final window's (the paper's
-  figures are training curves) are given beside it.
+  figures are training curves) are given beside it. A claim over K > 1 pairs (E3's baselines,
+  E6's two velocity models, E5's cells) is *reproduced* where every pair is at 95% (each must
+  hold, so no correction is needed), *not reproduced* where some pair is at the Bonferroni level
+  1 - 0.05/K (K pairs at 95% each would refute a true claim up to K times as often), and
+  *inconclusive* otherwise; the pairs' own verdicts are printed at 95%.
 """
 
 
@@ -156,6 +159,7 @@ class Claim:
     text: str
     lines: list[str]
     verdict: str
+    note: str = ""  # how the verdict follows from the lines' (a claim over several pairs)
 
 
 def _pairwise_claim(variants: list[Variant], exp: Experiment, claim: PairwiseClaim) -> Claim:
@@ -167,6 +171,8 @@ def _pairwise_claim(variants: list[Variant], exp: Experiment, claim: PairwiseCla
         context += tuple((f, canon(variant.factor_values.get(f))) for f in others)
         contexts.setdefault(context, {})[canon(variant.factor_values.get(factor))] = variant
     shown = (lambda value: f"{factor}={value}") if others else str
+    pairs = len(contexts) * len(claim.against)
+    family_level = 1 - (1 - LEVEL) / pairs  # Bonferroni: a false "not reproduced" in 5% of claims
     lines, verdicts = [], []
     for context, by_value in contexts.items():
         a = by_value.get(canon(claim.better))
@@ -177,34 +183,44 @@ def _pairwise_claim(variants: list[Variant], exp: Experiment, claim: PairwiseCla
             if a is None or b is None or not a.ok_jobs or not b.ok_jobs:
                 absent = claim.better if a is None or not a.ok_jobs else b_value
                 lines.append(f"- {name}: no ok runs of {shown(absent)}: **inconclusive**")
-                verdicts.append("inconclusive")
+                verdicts.append(("inconclusive", "inconclusive"))
                 continue
-            parts = [_pair_part(a, b, source, label, claim, verdicts) for source, label in SOURCES.items()]
+            parts = [_pair_part(a, b, source, label, claim) for source, label in SOURCES.items()]
+            verdicts.append(
+                (_pair_effect(a, b, PRIMARY, claim)[0], _pair_effect(a, b, PRIMARY, claim, family_level)[0])
+            )
             lines.append(f"- {name} ({METRIC_LABEL[claim.metric]}): " + "; ".join(parts))
             lines.append(f"  - {SOURCES[PRIMARY]}, {claim.better} - {b_value}: " + _differences(a, b))
             lines.append(f"  - {_seeds_to_decide(a, b, claim)}")
-    return Claim(claim.text, lines, _overall(verdicts))
+    note = ""
+    if pairs > 1:
+        note = (
+            f"over its {pairs} pairs: reproduced where every pair is at {LEVEL:.0%}, not reproduced where "
+            f"one is at {family_level:.2%} (Bonferroni); the pairs' own verdicts below are at {LEVEL:.0%}"
+        )
+    return Claim(claim.text, lines, _overall_of_pairs(verdicts), note)
 
 
-def _pair_part(a: Variant, b: Variant, source: str, label: str, claim: PairwiseClaim, verdicts: list[str]) -> str:
-    """One source's effect of A over B on the claim's metric, its verdict appended to ``verdicts`` if primary.
-
-    A percentage only where B's interval excludes 0 (rewards sit near 0: a ratio to a mean that
-    may be 0 says nothing); otherwise the verdict is taken on the absolute difference's sign.
-    """
+def _pair_effect(a: Variant, b: Variant, source: str, claim: PairwiseClaim, level: float = LEVEL):
+    """(verdict, effect, B's estimate) of A over B on one source's claim metric, the effect's interval at
+    ``level``: e = Δ/|b̄| where B's 95% interval excludes 0, else Δ (rewards sit near 0: a ratio to a
+    mean that may be 0 says nothing, and the claimed size is not judged)."""
     a_values, b_values = a.values(source, claim.metric), b.values(source, claim.metric)
-    base, diff = b.estimate(source, claim.metric), difference(a_values, b_values)
+    base = b.estimate(source, claim.metric)
     if not _excludes_zero(base):
-        word = verdict(diff.lo, diff.hi, claim.direction)
-        if source == PRIMARY:
-            verdicts.append(word)
-        why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"
-        return f"{label}: Δ = {_interval(diff, fmt)}, no percentage (the reference's interval: {why}): **{word}**"
-    eff = relative_effect(a_values, b_values)
+        diff = difference(a_values, b_values, level)
+        return verdict(diff.lo, diff.hi, claim.direction), diff, base
+    eff = relative_effect(a_values, b_values, level)
     half_size = (claim.size or NO_EFFECT_DIRECTIONAL) / 2
-    word = verdict(eff.lo, eff.hi, claim.direction, half_size, sized=claim.size is not None)
-    if source == PRIMARY:
-        verdicts.append(word)
+    return verdict(eff.lo, eff.hi, claim.direction, half_size, sized=claim.size is not None), eff, base
+
+
+def _pair_part(a: Variant, b: Variant, source: str, label: str, claim: PairwiseClaim) -> str:
+    """One source's effect of A over B on the claim's metric, with its 95% verdict."""
+    word, eff, base = _pair_effect(a, b, source, claim)
+    if not _excludes_zero(base):
+        why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"
+        return f"{label}: Δ = {_interval(eff, fmt)}, no percentage (the reference's interval: {why}): **{word}**"
     inside = ""
     if claim.size is not None and eff.lo is not None:
         where = "lies" if eff.lo <= claim.size <= eff.hi else "does not lie"
@@ -253,6 +269,19 @@ def _differences(a: Variant, b: Variant) -> str:
         diff = difference(a.values(PRIMARY, metric), b.values(PRIMARY, metric))
         cells.append(f"{METRIC_LABEL[metric]} Δ = {_interval(diff, fmt)}")
     return "; ".join(cells)
+
+
+def _overall_of_pairs(verdicts: list[tuple[str, str]]) -> str:
+    """A pairwise claim's verdict from its pairs' (95%, family-level) verdicts: an "all pairs" claim
+    is reproduced only where each pair is (no correction needed), and refuted where one pair is at
+    the Bonferroni level (so K pairs at 95% each don't refute a true claim K times as often)."""
+    if not verdicts:
+        return "inconclusive"
+    if any(family == "not reproduced" for _, family in verdicts):
+        return "not reproduced"
+    if all(word == "reproduced" for word, _ in verdicts):
+        return "reproduced"
+    return "inconclusive"
 
 
 def _overall(verdicts: list[str]) -> str:
@@ -465,7 +494,8 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
         md += [f"- `{j.path.relative_to(root).as_posix()}` (seed {j.seed}): {j.status}; {j.note}" for j in bad]
         md.append("")
     for claim in claims_for(exp, variants) if exp else []:
-        md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**", ""] + claim.lines + [""]
+        how = f" ({claim.note})" if claim.note else ""
+        md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**{how}", ""] + claim.lines + [""]
         verdicts.append((exp.id, claim.text, claim.verdict))
     paths = experiment_figures(exp, name, variants, root)
     md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
