@@ -130,13 +130,16 @@ def test_a_signal_is_honoured_within_one_update(tmp_path, monkeypatch):
 
 
 def test_a_second_signal_exits_at_once():
+    # the handler found on entry is put back (the default one, or SIG_IGN in a job started in the
+    # background by a shell without job control, as nohup ... & does)
+    before = signal.getsignal(signal.SIGINT)
     with StopSignals() as signals:
         signal.raise_signal(signal.SIGINT)
         assert signals.received == "SIGINT"
         with pytest.raises(SystemExit) as exit_status:
             signal.raise_signal(signal.SIGTERM)
     assert exit_status.value.code == 128 + signal.SIGTERM
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_a_sequential_sweep_stops_launching_after_a_signal(tmp_path):
@@ -391,6 +394,7 @@ def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
         return original(self, batch)
 
     monkeypatch.setattr(Updater, "update", update_then_signals)
+    before = signal.getsignal(signal.SIGINT)  # the handler found on entry is put back
     with pytest.raises(SystemExit) as exit_status:
         train(compose_run("train.updates_per_decision=1", "train.checkpoint_every_decisions=40"), tmp_path)
     assert exit_status.value.code == 128 + signal.SIGINT
@@ -398,7 +402,7 @@ def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
     assert summary["stopped_by"] == "SIGTERM, then SIGINT" and summary["final_eval"] is None
     assert summary["checkpoint"].endswith("last.pt") and summary["frames"] == 1  # the last one written
     assert checkpoint.load(summary["checkpoint"])["progress"]["frame"] == 1
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 @pytest.mark.parametrize("rate", [2e9, 1e12, 1e300])
