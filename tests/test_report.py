@@ -213,6 +213,9 @@ def test_slope_ci_ols():
         (-0.2, -0.01, +1, None, "not reproduced"),
         (-0.1, 0.3, +1, None, "inconclusive"),
         (-0.02, 0.03, +1, 0.04, "not reproduced"),  # clearly no effect of the claimed size
+        (-0.30, 0.03, +1, 0.04, "not reproduced"),  # at most +0.03 however far below: still none
+        (-0.03, 0.30, -1, 0.04, "not reproduced"),  # the same along a claimed fall
+        (-0.30, 0.05, +1, 0.04, "inconclusive"),  # the margin's end not excluded
         (0.01, 0.03, +1, 0.04, "reproduced"),  # a direction claim: any effect on its side
         (0.05, 0.30, +1, 0.04, "reproduced"),
         (-0.3, -0.1, -1, None, "reproduced"),
@@ -231,6 +234,7 @@ def test_verdict(lo, hi, direction, margin, word):
         (-0.03, -0.01, -1, "not reproduced"),
         (-0.02, 0.03, +1, "not reproduced"),
         (-0.02, 0.05, +1, "inconclusive"),
+        (-0.068, 0.036, +1, "not reproduced"),  # E4's kind: at most +3.6%, below half of the size
     ],
 )
 def test_verdict_of_a_claimed_size(lo, hi, direction, word):

@@ -139,9 +139,11 @@ DEFINITIONS = f"""\
   against x (E1: alpha; E2: log10 R_min), with the interval slope ± t(0.975, n-2)·SE; beside it
   Spearman's rank correlation ρ of the variant means with x (descriptive, no interval).
 - **Verdict.** *reproduced*: the {LEVEL:.0%} interval excludes 0 on the claimed side; *not
-  reproduced*: it excludes 0 on the other side, or it lies inside (-c/2, +c/2), a clearly
-  smaller effect than claimed (for a claimed size, also an interval above 0 but below c/2: the
-  sign holds, the size does not); c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
+  reproduced*: its end on the claimed side lies below c/2, so the effect is opposite or smaller
+  than half the claimed one, however far the interval reaches the other way (for a claimed size
+  also an interval above 0: the sign holds, the size does not; a claim of a direction only with
+  its interval above 0 is reproduced); the absolute Δ, used where the reference spans 0, is judged
+  on its sign alone (c/2 = 0); c is the claimed size (E4: +12%, E6: +8%), or, for the claims of a
   direction only, c = {NO_EFFECT_DIRECTIONAL:.0%} (E3, E5: of the relative effect; E1, E2: of the
   mean |value|, as the fitted change over the swept range of x); *inconclusive*: otherwise, or when
   the interval is undefined or a variant it needs has no ok run. The verdict is taken on the

@@ -222,19 +222,21 @@ def verdict(
 ) -> str:
     """ "reproduced" / "not reproduced" / "inconclusive" for a claim that the effect has sign ``direction``.
 
-    reproduced: the interval excludes 0 on the claimed side; not reproduced: it excludes 0 on the
-    other side, or (with a ``margin``, half the claimed size) it lies inside (-margin, +margin).
-    A ``sized`` claim (the paper's +12%, +8%) whose interval lies on the claimed side but entirely
-    below the margin is not reproduced either: the sign holds, the size does not.
+    reproduced: the interval excludes 0 on the claimed side; not reproduced: its far end along
+    the claimed direction is below 0, or (with a ``margin``, half the claimed size) below the
+    margin: the effect is opposite, or smaller than half the claimed size, however far the
+    interval reaches the other way (a verdict that a wider interval on the far side can only keep
+    or weaken, never strengthen). A ``sized`` claim (the paper's +12%, +8%) whose interval lies on
+    the claimed side but entirely below the margin is not reproduced either: the sign holds, the
+    size does not; a direction-only claim there is reproduced (any effect on its side).
     """
     if lo is None or hi is None:
         return "inconclusive"
     # the interval on the claimed side, as (near, far) ends measured along ``direction``
     near, far = (lo, hi) if direction > 0 else (-hi, -lo)
+    bar = margin if margin is not None else 0.0
     if near > 0:
-        return "not reproduced" if sized and margin is not None and far < margin else "reproduced"
-    if far < 0:
-        return "not reproduced"
-    if margin is not None and -margin < lo and hi < margin:
+        return "not reproduced" if sized and far < bar else "reproduced"
+    if far < bar:
         return "not reproduced"
     return "inconclusive"
