@@ -577,6 +577,31 @@ def test_every_experiment_writes_its_figures(tmp_path):
     assert "| scenario.motion=constant_acceleration | 2 (seeds 0,1) | 0 |" in md
 
 
+def test_grid_figure_draws_the_steady_eval_of_runs_copied_without_metrics(tmp_path):
+    """E5's figure reads the evaluation (the claims' source), so a sweep kept without its
+    metrics.csv (docs/results/ keeps summaries only) still gets its figure."""
+    root, num = tmp_path / "grid", 0
+    for f in (3, 5):
+        for c in (True, False):
+            for seed in range(2):
+                overrides = [f"scenario.num_uavs={f}", f"scenario.comp={c}", f"seed={seed}", "+experiment=grid"]
+                final = {"total_power_w": 10.0 * f + seed, "total_rate_mbps": 5.0 * f + c}
+                job = write_job(
+                    root,
+                    f"{num}_j",
+                    overrides,
+                    seed=seed,
+                    experiment="grid",
+                    final=final,
+                    scenario={"num_uavs": f, "comp": c},
+                    heuristic={"reward": -1.2, "total_power_w": 9.0},
+                )
+                (job / "metrics.csv").unlink()
+                num += 1
+    md = build_report(root, trajectory=False).read_text()
+    assert "](e5_grid.png)" in md and (root / "e5_grid.png").stat().st_size > 1000
+
+
 def test_incomplete_run_and_cli(tmp_path):
     root = motion_sweep(tmp_path / "sweep", [-0.9, -0.91], [-1.0, -1.01])
     summary_path = next(root.glob("0_*")) / "summary.json"

@@ -202,10 +202,12 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
     plt = _pyplot()
     from matplotlib.lines import Line2D
 
+    # the steady-state eval, the source E5's claims are judged on (a sweep copied without its
+    # metrics.csv has no training window, and the training frames carry exploration noise)
     shown = [
         v
         for v in variants
-        if v.estimate("final_window", "total_power_w").n and v.estimate("final_window", "total_rate_mbps").n
+        if v.estimate("steady_eval", "total_power_w").n and v.estimate("steady_eval", "total_rate_mbps").n
     ]
     if not shown:
         return []
@@ -221,8 +223,8 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
     )
     for variant in shown:
         fv = variant.factor_values
-        power = variant.estimate("final_window", "total_power_w")
-        rate = variant.estimate("final_window", "total_rate_mbps")
+        power = variant.estimate("steady_eval", "total_power_w")
+        rate = variant.estimate("steady_eval", "total_rate_mbps")
         alpha = as_number(fv.get("scenario.alpha"))
         colour = cmap(alpha if alpha is not None else 0.5)
         fm = (as_number(fv.get("scenario.num_uavs")), as_number(fv.get("scenario.num_users")))
@@ -240,6 +242,7 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
             capsize=2,
             lw=1,
         )
+        _heuristic_point(ax, variant, (power.mean, rate.mean), markers[fm_values.index(fm) % len(markers)])
     handles = [
         Line2D([], [], ls="", marker=markers[i % len(markers)], color="0.3", label=f"F={fmt(f, 3)}, M={fmt(m, 3)}")
         for i, (f, m) in enumerate(fm_values)
@@ -247,16 +250,28 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
     handles += [
         Line2D([], [], ls="", marker="o", color="0.3", label="CoMP on (filled)"),
         Line2D([], [], ls="", marker="o", color="0.3", mfc="none", label="CoMP off (hollow)"),
+        Line2D([], [], ls="", marker="o", color="0.6", ms=4, label="heuristic (grey, line to the policy)"),
     ]
     ax.legend(handles=handles, fontsize=7, loc="best")
     scalar = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
     fig.colorbar(scalar, ax=ax, label="alpha")
-    ax.set_xlabel("total power (W), training final window")
-    ax.set_ylabel("total rate (Mb/s), training final window")
+    ax.set_xlabel("total power (W), steady-state eval")
+    ax.set_ylabel("total rate (Mb/s), steady-state eval")
     ax.grid(alpha=0.3)
     ax.set_title("E5: rate against power, one point per variant (95% CI bars)", fontsize=10)
     fig.tight_layout()
     return _save(fig, out, stem)
+
+
+def _heuristic_point(ax, variant: Variant, policy: tuple[float, float], marker: str):
+    """The cell's heuristic on the same held-out scenarios (its steady-state eval), joined to the policy."""
+    values = [(j.steady_references.get("heuristic") or {}) for j in variant.ok_jobs]
+    power = mean_ci(v.get("total_power_w") for v in values)
+    rate = mean_ci(v.get("total_rate_mbps") for v in values)
+    if not (power.n and rate.n):
+        return
+    ax.plot([policy[0], power.mean], [policy[1], rate.mean], color="0.75", lw=0.6, zorder=0)
+    ax.plot(power.mean, rate.mean, marker, color="0.6", ms=4, zorder=1)
 
 
 TRAJECTORY_DECISIONS = 2000  # the default rollout: one episode, at most this many decisions
