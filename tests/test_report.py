@@ -600,6 +600,9 @@ def test_grid_figure_draws_the_steady_eval_of_runs_copied_without_metrics(tmp_pa
                 num += 1
     md = build_report(root, trajectory=False).read_text()
     assert "](e5_grid.png)" in md and (root / "e5_grid.png").stat().st_size > 1000
+    # the claims' pairs say the training window is not measured, not that a variant has no runs
+    assert "training final window: not measured (the ok runs of scenario." in md
+    assert "no successful runs" not in md and "steady-state eval: e = " in md
 
 
 def test_incomplete_run_and_cli(tmp_path):

@@ -219,6 +219,9 @@ def _pair_effect(a: Variant, b: Variant, source: str, claim: PairwiseClaim, leve
 
 def _pair_part(a: Variant, b: Variant, source: str, label: str, claim: PairwiseClaim) -> str:
     """One source's effect of A over B on the claim's metric, with its 95% verdict."""
+    unmeasured = [v.label for v in (a, b) if v.ok_jobs and not v.values(source, claim.metric)]
+    if unmeasured:  # ok runs without this source (a sweep kept without metrics.csv has no training window)
+        return f"{label}: not measured (the ok runs of {', '.join(unmeasured)} hold no value of it)"
     word, eff, base = _pair_effect(a, b, source, claim)
     if not _excludes_zero(base):
         why = "n = 1" if base.lo is None else f"{fmt(base.lo)} to {fmt(base.hi)}"

@@ -1,0 +1,7 @@
+- scenario.num_uavs=5
+- scenario.num_users=15
+- scenario.alpha=0.8
+- scenario.comp=True
+- +experiment=grid
+- budget=standard
+- seed=1

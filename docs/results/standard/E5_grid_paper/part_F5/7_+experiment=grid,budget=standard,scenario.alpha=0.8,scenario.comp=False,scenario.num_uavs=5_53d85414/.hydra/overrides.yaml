@@ -1,0 +1,6 @@
+- scenario.num_uavs=5
+- scenario.num_users=15
+- scenario.alpha=0.8
+- scenario.comp=False
+- +experiment=grid
+- budget=standard
