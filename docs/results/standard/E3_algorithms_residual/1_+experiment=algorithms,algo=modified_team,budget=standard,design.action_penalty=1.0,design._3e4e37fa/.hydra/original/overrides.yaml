@@ -1,0 +1,6 @@
+- algo=modified_team
+- +experiment=algorithms
+- budget=standard
+- design.residual=heuristic
+- design.critic_burn_in=3000
+- design.action_penalty=1.0
