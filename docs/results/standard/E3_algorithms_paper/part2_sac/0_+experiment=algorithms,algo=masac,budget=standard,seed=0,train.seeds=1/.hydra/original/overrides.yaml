@@ -1,0 +1,5 @@
+- algo=masac
+- +experiment=algorithms
+- budget=standard
+- seed=0
+- train.seeds=1

@@ -1,0 +1,5 @@
+- algo=masac
+- +experiment=algorithms
+- budget=standard
+- seed=2
+- train.seeds=1

@@ -1,0 +1,5 @@
+- algo=isac
+- +experiment=algorithms
+- budget=standard
+- seed=0
+- train.seeds=1

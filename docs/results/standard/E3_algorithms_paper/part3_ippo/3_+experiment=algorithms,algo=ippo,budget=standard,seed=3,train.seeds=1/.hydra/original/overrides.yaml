@@ -1,0 +1,5 @@
+- algo=ippo
+- +experiment=algorithms
+- budget=standard
+- seed=3
+- train.seeds=1

@@ -1,0 +1,5 @@
+- algo=mappo
+- +experiment=algorithms
+- budget=standard
+- seed=3
+- train.seeds=1
