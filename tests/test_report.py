@@ -620,6 +620,27 @@ def test_incomplete_run_and_cli(tmp_path):
     assert "n=1: CI undefined" in md
 
 
+def test_e7_draws_the_best_run_that_has_a_checkpoint(tmp_path):
+    """SPEC 10: E7 from the best run. The steady reward decides; a run without final.pt is skipped."""
+    from uavvlc.report.markdown import pick_trajectory_job
+
+    root = motion_sweep(tmp_path / "sweep", [-0.9, -0.3], [-0.5, -0.1])  # cv seed 1 best, bounded cv too
+    assert pick_trajectory_job(read_sweep(root)) is None  # no checkpoints yet
+
+    def checkpoint(prefix: str) -> None:
+        final = next(root.glob(f"{prefix}_*")) / "checkpoints" / "final.pt"
+        final.parent.mkdir()
+        final.write_bytes(b"")
+
+    for prefix in ("0", "1", "2"):  # ca seeds 0 and 1, cv seed 0; not cv seed 1 (job 3)
+        checkpoint(prefix)
+    job, variant = pick_trajectory_job(read_sweep(root))
+    assert (job.seed, job.steady_eval["reward"]) == (1, -0.3) and "constant_acceleration" in variant.label
+    checkpoint("5")  # bounded cv seed 1, -0.1: the best of all now
+    job, variant = pick_trajectory_job(read_sweep(root))
+    assert job.path.name.startswith("5_") and job.steady_eval["reward"] == -0.1
+
+
 @pytest.mark.slow
 def test_real_tiny_run_with_trajectories(tmp_path):
     """A real run folder (about 10 s of training) read back, with E7's rollout of its checkpoint."""

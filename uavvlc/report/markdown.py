@@ -424,14 +424,25 @@ def _budget_line(variants: list[Variant]) -> str:
     return f"Ok runs: {', '.join(map(str, frames))} frames, {', '.join(map(str, decisions))} decisions each."
 
 
-def _pick_trajectory_job(sweep: Sweep) -> tuple[Job, Variant] | None:
-    """The first variant's (in report order) lowest-seed ok run with a final checkpoint."""
-    for variants in sweep.variants.values():
-        for variant in variants:
-            for job in sorted(variant.ok_jobs, key=lambda j: (j.seed is None, j.seed or 0)):
-                if (job.path / "checkpoints" / "final.pt").exists():
-                    return job, variant
-    return None
+def pick_trajectory_job(sweep: Sweep) -> tuple[Job, Variant] | None:
+    """E7's run: the ok run with a final checkpoint that scores best on the steady-state reward.
+
+    SPEC 10 draws E7 from the best run; a tie (or runs without a steady eval) goes to the first
+    in report order, lowest seed first, so the same folder always draws the same run."""
+    candidates = [
+        (job, variant)
+        for variants in sweep.variants.values()
+        for variant in variants
+        for job in sorted(variant.ok_jobs, key=lambda j: (j.seed is None, j.seed or 0))
+        if (job.path / "checkpoints" / "final.pt").exists()
+    ]
+    if not candidates:
+        return None
+    return max(candidates, key=lambda pair: _finite_or_lowest(pair[0].steady_eval.get("reward")))
+
+
+def _finite_or_lowest(value: float | None) -> float:
+    return value if value is not None and math.isfinite(value) else -math.inf
 
 
 def build_report(
@@ -540,14 +551,17 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
         chosen = Path(chosen)
         checkpoint = chosen if chosen.suffix == ".pt" else chosen / "checkpoints" / "final.pt"
         label = where = str(chosen)
+        why = ", named by --trajectory-run"
     else:
-        picked = _pick_trajectory_job(sweep)
+        picked = pick_trajectory_job(sweep)
         if picked is None:
             return md + ["Not drawn: no ok run with `checkpoints/final.pt`.", ""]
         job, variant = picked
         checkpoint = job.path / "checkpoints" / "final.pt"
         where = job.path.relative_to(root).as_posix() or "."
         label = f"{variant.experiment}: {variant.label}, seed {job.seed}"
+        reward = job.steady_eval.get("reward")
+        why = f", the best run with a checkpoint on the steady reward ({reward:+.4f})" if reward is not None else ""
     try:
         traj = rollout_trajectories(checkpoint, frames)
     except Exception as err:  # noqa: BLE001 - the report goes on and says why
@@ -556,7 +570,7 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
     title = f"E7: {traj['algo']} policy, {short}\n{traj['frames']} frames, deterministic, env seed {traj['seed']}"
     paths = figure_trajectories(traj, root, "e7_trajectories", title)
     md.append(
-        f"Run `{where}` ({label}): its `checkpoints/final.pt` (`uavvlc.learn.evaluation.trained.load_policy`), "
+        f"Run `{where}` ({label}{why}): its `checkpoints/final.pt` (`uavvlc.learn.evaluation.trained.load_policy`), "
         "rolled out "
         f"deterministically for {traj['frames']} frames on one held-out scenario "
         f"(env seed = `train.eval_seed` = {traj['seed']}); "
