@@ -1,0 +1,7 @@
+- algo=ippo
+- +experiment=algorithms
+- budget=standard
+- design.residual=heuristic
+- design.action_penalty=1.0
+- seed=3
+- train.seeds=1
