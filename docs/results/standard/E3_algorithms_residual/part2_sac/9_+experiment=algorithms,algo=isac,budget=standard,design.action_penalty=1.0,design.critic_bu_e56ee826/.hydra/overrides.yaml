@@ -1,0 +1,8 @@
+- algo=isac
+- +experiment=algorithms
+- budget=standard
+- design.residual=heuristic
+- design.critic_burn_in=3000
+- design.action_penalty=1.0
+- seed=4
+- train.seeds=1
