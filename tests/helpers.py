@@ -55,3 +55,12 @@ def poison_critic_loss(monkeypatch, at_call: int = 6) -> None:
         return out
 
     monkeypatch.setattr(MultiAgentDDPGLoss, "critic_loss", poisoned)
+
+
+def ddpg_updater(loss, hp, demonstrations=None):
+    """The paper's family's updates of ``loss`` (its stages and soft target update), as its runs make them."""
+    from uavvlc.learn.algorithms.ddpg import ddpg_stages
+    from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
+    from uavvlc.learn.run.update import Updater
+
+    return Updater(ddpg_stages(loss, loss.algo, hp, demonstrations), SoftTargetUpdate(loss, hp.tau), seeds=loss.seeds)

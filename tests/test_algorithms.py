@@ -19,18 +19,19 @@ from hydra import compose, initialize_config_dir
 from test_train import TINY, compose_run, rows
 from uavvlc.config import ConfigError
 from uavvlc.learn.algorithms import make_algorithm
-from uavvlc.learn.algorithms.ppo import ADVANTAGE, VALUE_TARGET
+from uavvlc.learn.compose import to_run_config
 from uavvlc.learn.config import CONF_DIR
-from uavvlc.learn.config.compose import to_run_config
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
-from uavvlc.learn.networks.probabilistic import ACTION_LOG_PROB, STATE_ACTION_VALUE, STATE_VALUE
+from uavvlc.learn.networks.probabilistic import ACTION_LOG_PROB, STATE_VALUE
 from uavvlc.learn.records import checkpoint
+from uavvlc.learn.run.loops import make_loop
 from uavvlc.train import train
 
 # PPO within TINY's 8 frames: a round every 2 frames (4 scenarios x 10 decisions x 2 = 80 decisions)
 PPO_TINY = ["algo.rollout_frames=2", "algo.minibatch_size=40", "algo.epochs=2"]
 NEW = {"masac": [], "isac": [], "mappo": PPO_TINY, "ippo": PPO_TINY}
+ADVANTAGE, VALUE_TARGET = ("agents", "advantage"), ("agents", "value_target")
 
 
 def algorithm_for(*overrides, batch: int = 4):
@@ -38,6 +39,12 @@ def algorithm_for(*overrides, batch: int = 4):
         run = to_run_config(compose(config_name="config", overrides=[*TINY, *overrides]))
     env = make_env(run, batch, seed=0)
     return make_algorithm(run, env, anneal_frames=1), env, run
+
+
+def loop_for(*overrides):
+    """An algorithm and the training loop that trains it (its data and updates)."""
+    algorithm, env, run = algorithm_for(*overrides)
+    return make_loop(algorithm, env), algorithm, env, run
 
 
 def collected(algorithm, env, steps: int = 5):
@@ -108,11 +115,8 @@ def test_what_a_family_does_not_do_is_refused_naming_the_key(tmp_path, overrides
 # -- SAC's wiring ----------------------------------------------------------------------------------
 def q_values(loss, batch) -> torch.Tensor:
     """Every online critic's ``Q_k`` ``[K, n, F]`` on ``batch`` (its stored action, as executed)."""
-    values = []
-    for k in range(loss.num_qvalue_nets):
-        with loss.qvalue_network_params[k].to_module(loss.qvalue_network):
-            values.append(loss.qvalue_network(batch.clone()).get(STATE_ACTION_VALUE).squeeze(-1))
-    return torch.stack(values)
+    action = loss.executed(batch, batch.get(("agents", "action")))
+    return loss.qvalue_network(batch.get(("agents", "observation")), action).squeeze(-1)
 
 
 @pytest.mark.parametrize("control", ["agents", "heuristic"], ids=["full", "heuristic-allocation"])
@@ -122,7 +126,7 @@ def test_sac_regresses_each_critic_on_the_agents_own_reward(control):
     batch = collected(algorithm, env).reshape(-1)
     expected = (q_values(algorithm.loss, batch) - batch.get(("next", "agents", "reward")).squeeze(-1)).pow(2)
     out = algorithm.loss(batch.clone())
-    torch.testing.assert_close(out["loss_qvalue"], expected.sum(0).mean())
+    torch.testing.assert_close(out["loss_qvalue"], expected.sum(0).mean().reshape(1))
     if control == "heuristic":  # the critic sees the executed action: the heuristic's part changes Q
         moved = batch.clone()
         moved.set(("agents", "heuristic_action"), -moved.get(("agents", "heuristic_action")))
@@ -139,36 +143,37 @@ def test_sac_bootstraps_from_the_next_state_discounted_unless_terminated():
     terminated.set(("next", "agents", "done"), torch.ones_like(batch.get(("next", "agents", "done"))))
     reward = batch.get(("next", "agents", "reward")).squeeze(-1)
     expected = (q_values(algorithm.loss, batch) - reward).pow(2).sum(0).mean()
-    torch.testing.assert_close(algorithm.loss(terminated)["loss_qvalue"], expected)
+    torch.testing.assert_close(algorithm.loss(terminated)["loss_qvalue"], expected.reshape(1))
     torch.manual_seed(0)
     live = algorithm.loss(batch.clone())["loss_qvalue"]
     assert not torch.isclose(live, expected)
 
 
 def test_sac_moves_its_target_critics_by_tau_at_every_update():
-    algorithm, env, run = algorithm_for("algo=masac", "train.tau=0.25")
-    algorithm.extend(collected(algorithm, env))
+    loop, algorithm, env, run = loop_for("algo=masac", "train.tau=0.25")
+    loop.store(collected(algorithm, env))
     loss = algorithm.loss
-    before = loss.target_qvalue_network_params.clone()
-    algorithm.update(1)
-    online, after = loss.qvalue_network_params, loss.target_qvalue_network_params
-    for key, value in after.items(True, True):
-        torch.testing.assert_close(value, 0.75 * before.get(key) + 0.25 * online.get(key).detach())
-    assert any(not torch.equal(after.get(k), before.get(k)) for k in before.keys(True, True))
-    assert algorithm.updates == 1
+    before = [p.clone() for p in loss.target_qvalue_network.parameters()]
+    loop.update(1)
+    pairs = zip(before, loss.target_qvalue_network.parameters(), loss.qvalue_network.parameters(), strict=True)
+    for old, after, online in pairs:
+        torch.testing.assert_close(after, 0.75 * old + 0.25 * online.detach())
+    assert any(not torch.equal(a, b) for a, b in zip(before, loss.target_qvalue_network.parameters(), strict=True))
+    assert loop.updates == 1
 
 
 @pytest.mark.parametrize("algo", ["masac", "mappo"])
 def test_the_collector_samples_from_the_trained_actor(algo):
     """The collection policy, taken once (as the loop's collector takes it), follows the actor's
     updates: after an update its distribution is the updated actor's."""
-    algorithm, env, _ = algorithm_for(f"algo={algo}", *NEW[algo])
+    loop, algorithm, env, _ = loop_for(f"algo={algo}", *NEW[algo])
     policy = algorithm.collection_policy()
     td = env.reset()
     with torch.no_grad():
         before = policy(td.clone()).get(("agents", "loc"))
-    algorithm.extend(collected(algorithm, env, steps=20))
-    algorithm.update(1 if algo == "masac" else algorithm.due_updates(None, 0))
+    for frame in collected(algorithm, env, steps=20).split(10, dim=1):
+        loop.store(frame)
+    loop.update(1 if algo == "masac" else loop.due_updates(None, 0))
     with torch.no_grad():
         collecting = policy(td.clone()).get(("agents", "loc"))
         trained = algorithm.actor(td.clone()).get(("agents", "loc"))
@@ -200,7 +205,7 @@ def test_ppo_advantages_are_gae_of_the_agents_own_rewards():
     data.set(("next", "agents", "done"), done)
     loss = algorithm.loss
     with torch.no_grad():
-        loss.value_estimator(data, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+        algorithm.process_batch(data)  # the round's GAE
         critic = loss.critic_network
         value = critic(data.clone()).get(STATE_VALUE).squeeze(-1).double()
         next_value = critic(data.get("next").clone()).get(STATE_VALUE).squeeze(-1).double()
@@ -215,34 +220,34 @@ def test_ppo_objective_at_a_rounds_start_is_minus_the_mean_advantage():
     algorithm, env, _ = algorithm_for("algo=mappo", *PPO_TINY, "algo.entropy_coef=0")
     data = collected(algorithm, env, steps=6)
     loss = algorithm.loss
-    with torch.no_grad():
-        loss.value_estimator(data, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+    algorithm.process_batch(data)
     batch = data.reshape(-1)
     out = loss(batch.clone())
-    torch.testing.assert_close(out["loss_objective"], -batch.get(ADVANTAGE).mean(), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(out["loss_objective"], -batch.get(ADVANTAGE).mean().reshape(1), rtol=1e-5, atol=1e-6)
     assert ACTION_LOG_PROB in batch.keys(True, True)
 
 
 def test_ppo_uses_each_rollout_once_and_collects_none_at_random():
-    algorithm, env, run = algorithm_for("algo=mappo", *PPO_TINY)
-    assert algorithm.random_decisions() == 0 and algorithm.on_policy
+    loop, algorithm, env, run = loop_for("algo=mappo", *PPO_TINY)
+    assert loop.random_decisions == 0 and algorithm.algo.on_policy()
     frame = collected(algorithm, env, steps=run.scenario.decisions_per_frame)
-    algorithm.extend(frame)
-    assert algorithm.due_updates(None, 0) is None  # half a rollout
-    algorithm.extend(frame)
-    due = algorithm.due_updates(None, 0)
+    loop.store(frame)
+    assert loop.due_updates(None, 0) is None  # half a rollout
+    loop.store(frame)
+    due = loop.due_updates(None, 0)
     assert due == 2 * 2  # epochs x (80 decisions / 40)
-    _, done = algorithm.update(due)
-    assert done == due == algorithm.updates and algorithm.rollout == []
+    _, done = loop.update(due)
+    assert done == due == loop.updates and loop.rollout == []
 
 
 def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(tmp_path):
-    """``train.seeds=2`` of masac: two seed folders (as a batched run writes), seed 1's numbers its single run's."""
+    """``train.seeds=2`` of matd3 (TorchRL's TD3Loss draws from torch's one generator: it does not
+    batch): two seed folders (as a batched run writes), seed 1's numbers its single run's."""
     short = ["train.total_decisions=160", "train.eval_every_decisions=80"]  # 4 frames
-    summary = train(compose_run("algo=masac", "seed=0", "train.seeds=2", *short), tmp_path / "seq")
+    summary = train(compose_run("algo=matd3", "seed=0", "train.seeds=2", *short), tmp_path / "seq")
     assert summary["seeds"] == [0, 1] and len(summary["runs"]) == 2
     assert (tmp_path / "seq" / "batch.json").is_file()
-    single = train(compose_run("algo=masac", "seed=1", *short), tmp_path / "single")
+    single = train(compose_run("algo=matd3", "seed=1", *short), tmp_path / "single")
     assert rows(tmp_path / "seq" / "seed1") == rows(tmp_path / "single")
     assert summary["runs"][1]["final_eval"] == single["final_eval"]
 
@@ -250,10 +255,10 @@ def test_seeds_of_an_algorithm_not_batched_run_one_after_another_as_single_runs(
 def test_sac_takes_the_heuristics_demonstrations_into_its_replay():
     from uavvlc.learn.designs.demonstrations import Demonstrator
 
-    algorithm, env, run = algorithm_for("algo=isac", "design.demonstrations=40", "design.demonstration_noise=0")
-    algorithm.collect_demonstrations()
-    assert len(algorithm.buffer) == 40  # 4 scenarios x 10 decisions
-    first = algorithm.buffer.storage[:40].reshape(4, 10)[:, 0]  # each scenario's first decision
+    loop, algorithm, env, run = loop_for("algo=isac", "design.demonstrations=40", "design.demonstration_noise=0")
+    loop.collect_demonstrations()
+    assert len(loop.replay) == 40  # 4 scenarios x 10 decisions
+    first = loop.replay.buffers[0].storage[:40].reshape(4, 10)[:, 0]  # each scenario's first decision
     fresh = make_env(run, 4, seed=0)  # the same scenarios from their reset
     expected = Demonstrator(fresh, algorithm.split, run.design).action(fresh.reset())
     torch.testing.assert_close(first.get(("agents", "action")), expected.to(torch.float32))

@@ -18,14 +18,15 @@ FLOORS = (
     ("uavvlc.learn.designs", 6),
     ("uavvlc.learn.networks", 7),
     ("uavvlc.learn.algorithms", 8),
-    ("uavvlc.learn.evaluation", 9),
-    ("uavvlc.learn.run", 10),
-    ("uavvlc.learn.seeds", 11),
-    ("uavvlc.report", 12),
-    ("uavvlc.bench", 12),
-    ("uavvlc.train", 13),
-    ("uavvlc.evaluate", 13),
-    ("uavvlc.ladder", 13),
+    ("uavvlc.learn.compose", 9),
+    ("uavvlc.learn.evaluation", 10),
+    ("uavvlc.learn.run", 11),
+    ("uavvlc.learn.seeds", 12),
+    ("uavvlc.report", 13),
+    ("uavvlc.bench", 13),
+    ("uavvlc.train", 14),
+    ("uavvlc.evaluate", 14),
+    ("uavvlc.ladder", 14),
 )
 ENTRY_POINTS = ("uavvlc.train", "uavvlc.evaluate", "uavvlc.ladder")
 

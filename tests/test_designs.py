@@ -80,8 +80,9 @@ def test_relative_features_env_extends_the_observation_only():
 
 def test_behaviour_cloning_term_is_weight_times_mean_squared_distance():
     from helpers import transitions
-    from uavvlc.learn.algorithms.ddpg_update import build_loss
-    from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+    from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+    from uavvlc.learn.compose import load_group_option
+    from uavvlc.learn.config import TrainConfig
     from uavvlc.learn.designs.demonstrations import DEMONSTRATION_ACTION
 
     torch.manual_seed(0)

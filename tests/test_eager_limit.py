@@ -9,11 +9,12 @@ losses and weights, update after update, on the same batches.
 import pytest
 import torch
 
-from helpers import make_env
+from helpers import ddpg_updater, make_env
 from helpers import transitions as rollout_transitions
 from uavvlc.bench.limit import EagerLimit, storage_from
-from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
-from uavvlc.learn.config import DdpgConfig, TrainConfig, family_algorithms, load_group_option
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+from uavvlc.learn.compose import family_algorithms, load_group_option
+from uavvlc.learn.config import TrainConfig
 
 PAPER_ALGORITHMS = family_algorithms("ddpg")  # the eager limit is the paper's family's update
 
@@ -36,7 +37,7 @@ def test_limit_matches_the_project_update(name):
         for net in loss.target_networks().values():
             for param in net.parameters():
                 param.add_(0.3 * torch.randn_like(param))
-    updater = Updater(loss, algo, HP)
+    updater = ddpg_updater(loss, HP)
     limit = EagerLimit.from_loss(loss, HP)
     data = transitions(loss, env)
     storage = storage_from(data)

@@ -12,9 +12,9 @@ import pytest
 import torch
 
 from test_train import compose_run, rows
-from uavvlc.learn.algorithms.ddpg_update import build_loss
+from uavvlc.learn.algorithms.ddpg import build_loss
+from uavvlc.learn.compose import resume_config, to_run_config
 from uavvlc.learn.config import control_split
-from uavvlc.learn.config.compose import resume_config, to_run_config
 from uavvlc.learn.evaluation import worker as evaluation_worker
 from uavvlc.learn.evaluation.episodes import EvaluationStopped
 from uavvlc.learn.evaluation.references import reference_evaluations

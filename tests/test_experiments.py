@@ -10,7 +10,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
-from uavvlc.learn.config import CONF_DIR, register_configs
+from uavvlc.learn.compose import register_configs
+from uavvlc.learn.config import CONF_DIR
 
 register_configs()  # the structured configs the conf/ files name (as the entry points do)
 

@@ -10,16 +10,9 @@ from hydra import compose, initialize_config_dir
 from helpers import make_env, start_from
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env.actions import ControlSplit
-from uavvlc.learn.algorithms.ddpg_update import build_loss
-from uavvlc.learn.config import (
-    CONF_DIR,
-    ControlConfig,
-    DdpgConfig,
-    TrainConfig,
-    control_split,
-    load_group_option,
-    register_configs,
-)
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+from uavvlc.learn.compose import load_group_option, register_configs
+from uavvlc.learn.config import CONF_DIR, ControlConfig, TrainConfig, control_split
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.control import HEURISTIC_ACTION
 from uavvlc.learn.designs.env import with_control

@@ -8,8 +8,8 @@ from hydra import compose, initialize_config_dir
 from test_train import TINY, compose_run, rows
 from uavvlc.config import ConfigError
 from uavvlc.learn.algorithms import make_algorithm
-from uavvlc.learn.config import CONF_DIR, register_configs
-from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.compose import register_configs, to_run_config
+from uavvlc.learn.config import CONF_DIR
 from uavvlc.learn.designs.demonstrations import Demonstrator
 from uavvlc.learn.designs.env import make_env
 from uavvlc.learn.designs.jump_start import JumpStart

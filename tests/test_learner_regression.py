@@ -13,7 +13,8 @@ Planting a sign error in the actor loss (``loss = +sum(terms)`` in
 import pytest
 from hydra import compose, initialize_config_dir
 
-from uavvlc.learn.config import CONF_DIR, register_configs
+from uavvlc.learn.compose import register_configs
+from uavvlc.learn.config import CONF_DIR
 
 register_configs()
 

@@ -3,9 +3,10 @@
 import pytest
 import torch
 
-from helpers import make_env, transitions
-from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
-from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from helpers import ddpg_updater, make_env, transitions
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+from uavvlc.learn.compose import load_group_option
+from uavvlc.learn.config import TrainConfig
 from uavvlc.learn.networks.ddpg import ACTION, OBS
 
 SMALL = TrainConfig(actor_hidden=[32], local_critic_hidden=[32], global_critic_hidden=[32, 16])
@@ -136,7 +137,7 @@ def test_which_inputs_the_per_agent_critics_see(algo, sees_others):
 
 def test_policy_delay_actors_and_targets_change_only_every_d_updates():
     batch, loss = batch_and_loss("modified", tau=0.1)
-    updater = Updater(loss, loss.algo, TrainConfig(**{**SMALL.__dict__, "tau": 0.1, "batch_size": 16}))
+    updater = ddpg_updater(loss, TrainConfig(**{**SMALL.__dict__, "tau": 0.1, "batch_size": 16}))
     critic_params = loss.critic_parameters()
     target_params = list(loss.target_networks()["local_critic"].parameters())
     for step in range(1, 7):
@@ -153,7 +154,7 @@ def test_policy_delay_actors_and_targets_change_only_every_d_updates():
 def test_soft_target_update_is_a_lerp_by_tau():
     _, loss = batch_and_loss("maddpg")
     perturb_targets(loss)
-    from uavvlc.learn.algorithms.ddpg_loss import SoftTargetUpdate
+    from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
 
     online = [p for net in loss.online_networks().values() for p in net.parameters()]
     before = [p.clone() for net in loss.target_networks().values() for p in net.parameters()]

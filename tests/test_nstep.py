@@ -4,8 +4,9 @@ import torch
 from tensordict import TensorDict
 
 from helpers import make_env, transitions
-from uavvlc.learn.algorithms.ddpg_update import build_loss
-from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+from uavvlc.learn.compose import load_group_option
+from uavvlc.learn.config import TrainConfig
 from uavvlc.learn.designs.nstep import AGENT_STEPS, STEPS, NStepReturns
 
 GAMMA = 0.5

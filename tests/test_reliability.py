@@ -111,7 +111,7 @@ def test_unknown_keys_and_non_finite_values_fail_before_any_work(tmp_path, overr
 
 # 5 ------------------------------------------------------------------------------------------
 def test_a_signal_is_honoured_within_one_update(tmp_path, monkeypatch):
-    from uavvlc.learn.algorithms.ddpg_update import Updater
+    from uavvlc.learn.run.update import Updater
 
     original, calls = Updater.update, {"n": 0}
 
@@ -160,7 +160,7 @@ def test_a_sequential_sweep_stops_launching_after_a_signal(tmp_path):
 
 # 6 ------------------------------------------------------------------------------------------
 def test_last_good_holds_finite_weights_when_an_update_poisons_them(tmp_path, monkeypatch):
-    from uavvlc.learn.algorithms.ddpg_update import Updater
+    from uavvlc.learn.run.update import Updater
 
     original, calls = Updater.update, {"n": 0}
 
@@ -169,7 +169,7 @@ def test_last_good_holds_finite_weights_when_an_update_poisons_them(tmp_path, mo
         calls["n"] += 1
         if calls["n"] == 20:  # after the first checkpoint (frame 4): an update that breaks the weights
             with torch.no_grad():
-                next(iter(self.loss.critic_parameters())).fill_(float("inf"))
+                self.stages[0].groups[0]["params"][0].fill_(float("inf"))  # a critic's weight
         return out
 
     monkeypatch.setattr(Updater, "update", update_then_poison)
@@ -348,9 +348,9 @@ def test_a_second_run_in_a_folder_that_holds_one_is_refused(tmp_path, stopped):
 def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(tmp_path, monkeypatch, capsys):
     import uavvlc.learn.run.experiment as trainer
 
-    original = trainer.evaluate
+    original = trainer.evaluate_seeds
 
-    def signal_midway(policy, env, seed, should_stop=None):
+    def signal_midway(policy, env, seed, seeds, should_stop=None):
         calls = {"n": 0}
 
         def policy_then_signal(td):
@@ -359,9 +359,9 @@ def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(t
                 signal.raise_signal(signal.SIGTERM)
             return policy(td)
 
-        return original(policy_then_signal, env, seed, should_stop)
+        return original(policy_then_signal, env, seed, seeds, should_stop)
 
-    monkeypatch.setattr(trainer, "evaluate", signal_midway)
+    monkeypatch.setattr(trainer, "evaluate_seeds", signal_midway)
     seen = []
     # outside the trainer, this test's own handler: a SIGTERM that got past the trainer lands here
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
@@ -375,14 +375,14 @@ def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(t
     assert summary["checkpoint"].endswith("final.pt")
     assert checkpoint.load(tmp_path / "checkpoints" / "final.pt")["progress"]["frame"] == 8  # whole
     assert "SIGTERM received during the final evaluation" in capsys.readouterr().out
-    monkeypatch.setattr(trainer, "evaluate", original)  # resumed in place, final.pt redoes the evaluation
+    monkeypatch.setattr(trainer, "evaluate_seeds", original)  # resumed in place, final.pt redoes the evaluation
     final = tmp_path / "checkpoints" / "final.pt"
     redone = train(compose_run(f"resume={final}"), tmp_path, overrides=[f"resume={final}"])
     assert redone["stopped_by"] is None and redone["final_eval"] is not None and redone["frames"] == 8
 
 
 def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
-    from uavvlc.learn.algorithms.ddpg_update import Updater
+    from uavvlc.learn.run.update import Updater
 
     original, calls = Updater.update, {"n": 0}
 

@@ -92,7 +92,7 @@ def test_a_run_that_did_no_update_is_summarized_and_printed_as_untrained(tmp_pat
 
 
 def test_an_unexpected_failure_leaves_error_txt_and_a_summary(tmp_path, monkeypatch):
-    from uavvlc.learn.algorithms.ddpg_update import Updater
+    from uavvlc.learn.run.update import Updater
     from uavvlc.report.sweep import load_job
 
     original, calls = Updater.update, {"n": 0}

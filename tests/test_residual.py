@@ -9,8 +9,8 @@ from hydra import compose, initialize_config_dir
 from test_train import TINY, compose_run
 from uavvlc.config import ConfigError
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.config import CONF_DIR, register_configs
-from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.compose import register_configs, to_run_config
+from uavvlc.learn.config import CONF_DIR
 from uavvlc.learn.designs.env import make_env
 from uavvlc.learn.designs.residual import BASE_ACTION
 from uavvlc.policies import ACTION, CeilingPolicy, HeuristicPolicy
@@ -155,63 +155,62 @@ def changed(before, module) -> bool:
     return any(not torch.equal(a, b) for a, b in zip(before, module.parameters(), strict=True))
 
 
+def loop_for(*overrides):
+    from uavvlc.learn.run.loops import make_loop
+
+    algorithm, env = algorithm_for(*overrides)
+    return make_loop(algorithm, env), algorithm, env
+
+
 def test_ddpg_trains_its_critics_alone_for_the_burn_in_then_its_actors():
-    algorithm, env = algorithm_for("algo=dec_maddpg", "design.critic_burn_in=3")
-    algorithm.extend(collected(algorithm, env))
+    loop, algorithm, env = loop_for("algo=dec_maddpg", "design.critic_burn_in=3")
+    loop.store(collected(algorithm, env))
     loss = algorithm.loss
     actor, critic, target = (
         weights(loss.nets["actor"]),
         weights(loss.nets["local_critic"]),
         weights(loss.target_nets["local_critic"]),
     )
-    algorithm.update(3)
+    loop.update(3)
     assert not changed(actor, loss.nets["actor"])  # frozen
     assert changed(critic, loss.nets["local_critic"]) and changed(target, loss.target_nets["local_critic"])
-    algorithm.update(1)
+    loop.update(1)
     assert changed(actor, loss.nets["actor"])
 
 
 def test_sac_trains_its_critics_alone_for_the_burn_in_then_its_actor_and_temperature():
-    algorithm, env = algorithm_for("algo=isac", "design.critic_burn_in=3")
-    algorithm.extend(collected(algorithm, env))
+    loop, algorithm, env = loop_for("algo=isac", "design.critic_burn_in=3", "design.action_penalty=0.5")
+    loop.store(collected(algorithm, env))
     loss = algorithm.loss
-    actor, alpha = loss.actor_network_params.clone(), loss.log_alpha.detach().clone()
-    critic = loss.qvalue_network_params.clone()
-    algorithm.update(3)
-    assert all(torch.equal(v, actor.get(k)) for k, v in loss.actor_network_params.items(True, True))
-    assert torch.equal(loss.log_alpha.detach(), alpha)
-    assert any(not torch.equal(v, critic.get(k)) for k, v in loss.qvalue_network_params.items(True, True))
-    algorithm.update(1)
-    assert any(not torch.equal(v, actor.get(k)) for k, v in loss.actor_network_params.items(True, True))
+    actor, alpha, critic = weights(loss.actor_network), loss.log_alpha.detach().clone(), weights(loss.qvalue_network)
+    out, _ = loop.update(3)
+    assert not changed(actor, loss.actor_network) and torch.equal(loss.log_alpha.detach(), alpha)  # the penalty too
+    assert changed(critic, loss.qvalue_network) and "loss_action" not in out.keys()
+    loop.update(1)
+    assert changed(actor, loss.actor_network)
 
 
-def test_ddpg_actor_loss_adds_lambda_times_the_mean_squared_action():
-    algorithm, env = algorithm_for("algo=dec_maddpg", "design.action_penalty=0.5")
-    batch = collected(algorithm, env).reshape(-1)
-    loss = algorithm.loss
-    with torch.no_grad():
-        action = loss.policy(batch.get(("agents", "observation")))  # [F, n, A] member-first
-        penalised = loss.actor_loss(batch)["loss_actor"]
-        loss.action_penalty = 0.0
-        plain = loss.actor_loss(batch)["loss_actor"]
-    torch.testing.assert_close(penalised - plain, 0.5 * action.pow(2).sum(-1).mean())
+@pytest.mark.parametrize("algo", ["dec_maddpg", "isac", "ippo"])
+def test_the_loop_adds_lambda_times_the_mean_squared_deterministic_action_to_the_policys_step(algo, monkeypatch):
+    """Every family's policy step sums its own terms and ``lambda mean ||a||^2`` of the actor's
+    deterministic action (residual learning's safeguard, the loop's, not the family's)."""
+    from uavvlc.learn.run.update import StageOptimizer, Updater
 
-
-@pytest.mark.parametrize("algo", ["isac", "ippo"])
-def test_sac_and_ppo_add_lambda_times_the_mean_squared_deterministic_action(algo):
     extra = ["algo.rollout_frames=2", "algo.minibatch_size=20"] if algo == "ippo" else []
-    algorithm, env = algorithm_for(f"algo={algo}", "design.action_penalty=0.5", *extra)
+    delay = ["algo.policy_delay=1"] if algo == "dec_maddpg" else []
+    algorithm, env = algorithm_for(f"algo={algo}", "design.action_penalty=0.5", *extra, *delay)
     data = collected(algorithm, env)
-    if algo == "ippo":
-        with torch.no_grad():
-            loss = algorithm.loss
-            loss.value_estimator(
-                data, params=loss.critic_network_params, target_params=loss.target_critic_network_params
-            )
-    batch = data.reshape(-1)
+    batch = algorithm.process_batch(data).reshape(-1)  # GAE for ippo
     expected = 0.5 * deterministic_actions_on(algorithm, batch).pow(2).sum(-1).mean()
-    out = algorithm.step(batch.clone())
-    torch.testing.assert_close(out["loss_action"], expected)
+    totals, original = [], StageOptimizer.step
+    monkeypatch.setattr(StageOptimizer, "step", lambda self, total: totals.append(total.detach()) or original(self, total))
+    updater = Updater.of(algorithm, "cpu")
+    out = updater.update(batch.clone())
+    policy_stage = [stage for stage in updater.stages if stage.policy_terms][-1]
+    terms = out[policy_stage.name]
+    torch.testing.assert_close(terms["loss_action"], expected)
+    own = sum(terms[name] for name in policy_stage.terms)
+    torch.testing.assert_close(totals[-1], own + expected)
 
 
 def deterministic_actions_on(algorithm, batch) -> torch.Tensor:

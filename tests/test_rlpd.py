@@ -12,8 +12,8 @@ from torchrl.modules import MLP
 
 from test_train import compose_run
 from uavvlc.config import ConfigError
-from uavvlc.learn.algorithms.off_policy import SymmetricReplay
 from uavvlc.learn.networks.stacked import StackedMLP
+from uavvlc.learn.run.replay import SymmetricReplay
 from uavvlc.train import train
 
 DEMOS = ["design.demonstrations=40", "design.demonstration_noise=0"]
@@ -37,26 +37,33 @@ def test_symmetric_sampling_draws_half_of_every_batch_from_each_replay():
     assert set(sample["row"][sample["source"].squeeze(-1) == 1].tolist()) <= set(range(7))
 
 
+def loop_for(*overrides):
+    from uavvlc.learn.run.loops import make_loop
+
+    algorithm, env, run = algorithm_for(*overrides)
+    return make_loop(algorithm, env), algorithm, env
+
+
 def test_with_symmetric_sampling_the_demonstrations_fill_their_own_replay_only():
-    algorithm, _, _ = algorithm_for("design.symmetric_sampling=true", *DEMOS)
-    algorithm.collect_demonstrations()
-    assert len(algorithm.buffer) == 0 and len(algorithm.demonstration_replay) == 40
-    assert "demonstration_replay" in algorithm.required_keys()
-    state = algorithm.state_dict()
-    fresh, _, _ = algorithm_for("design.symmetric_sampling=true", *DEMOS)
+    loop, _, _ = loop_for("design.symmetric_sampling=true", *DEMOS)
+    loop.collect_demonstrations()
+    assert len(loop.replay) == 0 and len(loop.replay.demonstrations) == 40
+    assert "demonstration_replay" in loop.required_keys()
+    state = loop.seed_state_dict(0)
+    fresh, _, _ = loop_for("design.symmetric_sampling=true", *DEMOS)
     fresh.load_state_dict(state)  # a checkpoint holds the demonstrations' replay
-    torch.testing.assert_close(fresh.demonstration_replay.storage[:40], algorithm.demonstration_replay.storage[:40])
+    torch.testing.assert_close(fresh.replay.demonstrations.storage[:40], loop.replay.demonstrations.storage[:40])
 
 
 @pytest.mark.parametrize("algo", ["modified", "masac"])
 def test_an_update_reads_half_its_batch_from_the_demonstrations(algo, monkeypatch):
-    algorithm, env, _ = algorithm_for(f"algo={algo}", "design.symmetric_sampling=true", *DEMOS)
-    algorithm.collect_demonstrations()
-    seen = []
-    original = algorithm.sampled.sample
-    monkeypatch.setattr(algorithm.sampled, "sample", lambda size: seen.append(size) or original(size))
-    algorithm.extend(algorithm.process_batch(collected(algorithm, env, steps=10)))
-    _, done = algorithm.update(2)
+    loop, algorithm, env = loop_for(f"algo={algo}", "design.symmetric_sampling=true", *DEMOS)
+    loop.collect_demonstrations()
+    seen, sampled = [], loop.replay.sampled[0]
+    original = sampled.sample
+    monkeypatch.setattr(sampled, "sample", lambda size: seen.append(size) or original(size))
+    loop.store(collected(algorithm, env, steps=10))
+    _, done = loop.update(2)
     assert done == 2 and seen == [2 * algorithm.hp.batch_size]
 
 

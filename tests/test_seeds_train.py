@@ -113,7 +113,7 @@ def test_one_seed_is_the_single_run(tmp_path):
 
 def test_a_batch_starts_each_seed_where_its_single_run_starts(tmp_path):
     """Seed k's initial weights, and its stream, are those its single run has after setting up."""
-    from uavvlc.learn.config.compose import to_run_config
+    from uavvlc.learn.compose import to_run_config
     from uavvlc.learn.networks.seed_state import seed_loss_state
     from uavvlc.learn.run.experiment import Experiment
     from uavvlc.learn.seeds.folders import seed_runs
@@ -123,6 +123,6 @@ def test_a_batch_starts_each_seed_where_its_single_run_starts(tmp_path):
     for k, run in enumerate(runs):
         single = Experiment(run, tmp_path / f"single{run.seed}")
         assert torch.equal(batch.algorithm.streams.generators[k].get_state(), torch.get_rng_state())
-        state = seed_loss_state(batch.algorithm.loss.state_dict(), batch.algorithm.template, 2, k)
+        state = seed_loss_state(batch.algorithm.loss.state_dict(), batch.algorithm.loss_template, 2, k)
         for key, value in single.algorithm.loss.state_dict().items():
             assert torch.equal(state[key], value), key

@@ -1,8 +1,12 @@
-"""Seeds as a batch dimension (``train.seeds``): a batched loss and updater change nothing but the speed.
+"""Seeds as a batch dimension (``train.seeds``): a batched algorithm's updates change nothing but the speed.
 
-Seed k of a batched updater, started from the weights of seed k's single updater and fed the same
-batches (injected here) and the same target-smoothing noise, ends with exactly that single
-updater's weights, optimizer state and losses, bit for bit on CPU.
+Seed k of a batched algorithm, built from the weights seed k's single run builds and fed the same
+batches and the same random draws (its stream in the state of that run's generator), ends with
+exactly that run's weights, optimizer state and logged losses: bit for bit for the paper's family;
+for SAC and PPO to float rounding (their stacked actor's last bias gradient, a reduction over the
+batch, can round a seed's block one ulp apart from a run of its own; tested to a tolerance of about
+a thousand float32 ulps after six updates, where a wrong seed's data, stream, temperature, clip
+or mean is off by orders of magnitude more).
 """
 
 import pytest
@@ -10,14 +14,14 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from helpers import transitions
-from uavvlc.env.streams import BlockGenerator
-from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss, summarize, summarize_seeds
-from uavvlc.learn.config import control_split
-from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.algorithms import make_algorithm
+from uavvlc.learn.compose import register_configs, to_run_config
+from uavvlc.learn.config import CONF_DIR
+from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
-from uavvlc.learn.networks.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
-from uavvlc.train import CONF_DIR
+from uavvlc.learn.run.update import Updater
 
+register_configs()
 SMALL = [
     "train.actor_hidden=[16]",
     "train.local_critic_hidden=[16]",
@@ -26,6 +30,7 @@ SMALL = [
     "scenario.num_uavs=2",
     "scenario.num_users=4",
 ]
+PPO = ["algo.minibatch_size=16"]
 CASES = {
     "modified": ["algo=modified"],
     "maddpg": ["algo=maddpg"],
@@ -33,7 +38,13 @@ CASES = {
     "ddpg": ["algo=ddpg"],
     "twin_local": ["algo=modified", "algo.twin_local_critic=true"],
     "heuristic_allocation": ["algo=modified", "control.allocation=heuristic"],
+    "masac": ["algo=masac"],
+    "isac_heuristic_motion": ["algo=isac", "control.motion=heuristic", "design.critic_burn_in=2"],
+    "masac_penalty_alpha": ["algo=masac", "design.action_penalty=0.5", "algo.alpha_init=0.3"],
+    "mappo": ["algo=mappo", *PPO],
+    "ippo_normalized": ["algo=ippo", "algo.normalize_advantage=true", *PPO],
 }
+EXACT = ("modified", "maddpg", "dec_maddpg", "ddpg", "twin_local", "heuristic_allocation")
 SEEDS, UPDATES, NOISE_SEEDS = (5, 9), 6, (101, 202)
 
 
@@ -42,52 +53,74 @@ def run_config(*overrides):
         return to_run_config(compose(config_name="config", overrides=[*SMALL, *overrides]))
 
 
-def single_updater(run, env, seed):
+def single_algorithm(run, seed):
+    """Seed ``seed``'s algorithm as its single run builds it (torch's generator seeded with its seed)."""
     torch.manual_seed(seed)
-    loss = build_loss(env, run.algo, run.train, control_split(run.control, run.scenario))
-    return Updater(loss, run.algo, run.train)
+    return make_algorithm(run, make_env(run, 4, seed=0), anneal_frames=10, seeds=[seed])
 
 
-def seed_batches(run, seed, env):
-    """``UPDATES`` batches of one seed's transitions (its own env stream), drawn by fixed indices."""
-    data = transitions(make_env(run, 4, seed=seed), 12).select(*env_keys(run, env))
-    generator = torch.Generator().manual_seed(seed)
-    index = torch.randint(len(data), (UPDATES, run.train.batch_size), generator=generator)
+def seed_batches(run, algorithm, seed):
+    """``UPDATES`` batches of one seed's transitions (its own env stream, its policy's samples and,
+    on-policy, their GAE), drawn by fixed indices."""
+    env = make_env(run, 4, seed=seed)
+    if run.algo.on_policy():
+        with torch.no_grad():
+            data = env.rollout(12, policy=algorithm.collection_policy(), break_when_any_done=False)
+        data = algorithm.process_batch(AgentDone.from_env(env)(data)).reshape(-1)
+    else:
+        data = transitions(env, 12)
+    index = torch.randint(len(data), (UPDATES, run.train.batch_size), generator=torch.Generator().manual_seed(seed))
     return [data[i] for i in index]
 
 
-def env_keys(run, env):
-    return single_updater(run, env, 0).loss.in_keys
+def assert_states(got: dict, expected: dict, exact: bool, name: str) -> None:
+    assert got.keys() == expected.keys(), name
+    for key, value in expected.items():
+        assert got[key].shape == value.shape, (name, key)
+        if exact:
+            assert torch.equal(got[key], value), (name, key)
+        else:
+            torch.testing.assert_close(got[key], value, rtol=1e-4, atol=1e-4, msg=f"{name} {key}")
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_seed_k_of_a_batched_updater_follows_its_single_updater_exactly(case):
+def test_seed_k_of_a_batched_algorithm_follows_its_single_run(case):
     run = run_config(*CASES[case])
-    env = make_env(run, 4, seed=0)
-    singles = [single_updater(run, env, seed) for seed in SEEDS]
-    batches = [seed_batches(run, seed, env) for seed in SEEDS]
-    noise = BlockGenerator.seeded(NOISE_SEEDS)
-    split = control_split(run.control, run.scenario)
-    loss = build_loss(env, run.algo, run.train, split, seeds=len(SEEDS), noise_generator=noise)
-    load_seed_loss_states(loss, [single.loss.state_dict() for single in singles])
-    batched = Updater(loss, run.algo, run.train)
+    singles = [single_algorithm(run, seed) for seed in SEEDS]
+    batched = make_algorithm(run, make_env(run, 4 * len(SEEDS), seed=list(SEEDS)), 10, list(SEEDS))
+    batches = [seed_batches(run, single, seed) for single, seed in zip(singles, SEEDS, strict=True)]
+    single_updaters = [Updater.of(single, "cpu") for single in singles]
     single_terms = []
-    for seed, single, own in zip(NOISE_SEEDS, singles, batches, strict=True):
-        torch.manual_seed(seed)  # the single run's smoothing noise: torch's global stream
-        single_terms.append([summarize(single.step(batch)) for batch in own])
-    batched_terms = [
-        summarize_seeds(batched.step(torch.stack(pair)), len(SEEDS), loss.expanded_outputs)
-        for pair in zip(*batches, strict=True)
-    ]
-    for k, single in enumerate(singles):
-        assert [terms[k] for terms in batched_terms] == single_terms[k]
-        ours = seed_loss_state(loss.state_dict(), single.loss.state_dict(), len(SEEDS), k)
-        for key, value in single.loss.state_dict().items():
-            assert torch.equal(ours[key], value), key
-        for name in ("actor_optim", "critic_optim"):
-            expected = getattr(single, name).state_dict()
-            got = seed_optimizer_state(getattr(batched, name).state_dict(), len(SEEDS), k)
-            assert got["param_groups"] == expected["param_groups"]
-            for index, state in expected["state"].items():
-                for key, value in state.items():
-                    assert torch.equal(got["state"][index][key], value), (name, index, key)
+    for noise, single, updater, own in zip(NOISE_SEEDS, singles, single_updaters, batches, strict=True):
+        torch.manual_seed(noise)  # a single run draws from torch's global stream
+        single_terms.append([single.summarize(updater.step(batch))[0] for batch in own])
+    for k, noise in enumerate(NOISE_SEEDS):
+        batched.device_streams.generators[k].manual_seed(noise)  # seed k's stream in that state
+    updater = Updater.of(batched, "cpu")
+    batched_terms = [batched.summarize(updater.step(torch.stack(pair))) for pair in zip(*batches, strict=True)]
+    exact = case in EXACT
+    for k, (single, single_updater) in enumerate(zip(singles, single_updaters, strict=True)):
+        ours = [terms[k] for terms in batched_terms]
+        if exact:
+            assert ours == single_terms[k]
+        else:
+            assert [list(t) for t in ours] == [list(t) for t in single_terms[k]]
+            for mine, theirs in zip(ours, single_terms[k], strict=True):
+                assert mine == pytest.approx(theirs, rel=1e-4, abs=1e-4)
+        assert_states(batched.seed_state_dict(k)["loss"], single.loss.state_dict(), exact, "loss")
+        optimizers, expected = updater.seed_state_dict(k), single_updater.state_dict()
+        assert optimizers["updates"] == expected["updates"] == UPDATES
+        for name in expected.keys() - {"updates"}:
+            assert optimizers[name]["param_groups"] == expected[name]["param_groups"], name
+            for index, state in expected[name]["state"].items():
+                assert_states(optimizers[name]["state"][index], state, exact, f"{name}[{index}]")
+
+
+@pytest.mark.parametrize("case", ["masac", "mappo"])
+def test_a_batched_seed_is_not_its_neighbours(case):
+    """The check above can fail: seed 1's batched weights are not seed 0's single run's."""
+    run = run_config(*CASES[case])
+    single = single_algorithm(run, SEEDS[0])
+    batched = make_algorithm(run, make_env(run, 4 * len(SEEDS), seed=list(SEEDS)), 10, list(SEEDS))
+    state = batched.seed_state_dict(1)["loss"]
+    assert any(not torch.allclose(state[key], value) for key, value in single.loss.state_dict().items())

@@ -5,7 +5,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from test_train import compose_run
-from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.compose import to_run_config
 from uavvlc.train import train
 
 

@@ -18,8 +18,9 @@ from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
 
 from helpers import make_env, transitions
-from uavvlc.learn.algorithms.ddpg_update import build_loss
-from uavvlc.learn.config import DdpgConfig, TrainConfig, load_group_option
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss
+from uavvlc.learn.compose import load_group_option
+from uavvlc.learn.config import TrainConfig
 from uavvlc.learn.networks.ddpg import ACTION, LOCAL_Q, OBS
 
 HP = TrainConfig(actor_hidden=[16, 16], local_critic_hidden=[16, 16], global_critic_hidden=[16], gamma=0.9)

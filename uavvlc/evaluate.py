@@ -22,6 +22,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
 from uavvlc.env import UavVlcEnv
+from uavvlc.learn.compose import register_configs
 from uavvlc.learn.config import (
     CONF_DIR,
     MAX_SEED,
@@ -29,7 +30,6 @@ from uavvlc.learn.config import (
     ControlConfig,
     control_split,
     device_problem,
-    register_configs,
 )
 from uavvlc.learn.designs.env import with_control
 from uavvlc.learn.evaluation.episodes import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy

@@ -30,8 +30,8 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from uavvlc.config import ConfigError
-from uavvlc.learn.config import CONF_DIR, RunConfig, not_batched, register_configs
-from uavvlc.learn.config.compose import to_run_config
+from uavvlc.learn.compose import register_configs, to_run_config
+from uavvlc.learn.config import CONF_DIR, RunConfig, not_batched
 from uavvlc.learn.evaluation.references import heuristic_margin_scan
 from uavvlc.report.ladder import rung_of, write_tables
 from uavvlc.report.sweep import find_job_folders, load_job

@@ -16,10 +16,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError
 from uavvlc.learn.algorithms import NonFiniteLoss
-from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, not_batched, register_configs
-from uavvlc.learn.config.compose import resume_config, to_run_config
+from uavvlc.learn.compose import checkpoint_run_config, register_configs, resume_config, to_run_config
+from uavvlc.learn.config import CONF_DIR, RunConfig, check_device, not_batched
 from uavvlc.learn.records import checkpoint
-from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config
+from uavvlc.learn.records.checkpoint import CheckpointError
 from uavvlc.learn.records.claim import FolderInUse, claimed, release
 from uavvlc.learn.records.dashboard import check_logger_available
 from uavvlc.learn.records.run_folder import (

@@ -17,7 +17,8 @@ import itertools
 
 import torch
 
-from uavvlc.learn.config import DdpgConfig, TrainConfig
+from uavvlc.learn.algorithms.ddpg import DdpgConfig
+from uavvlc.learn.config import TrainConfig
 
 BATCH_KEYS = {
     "obs": ("agents", "observation"),

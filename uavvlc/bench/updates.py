@@ -7,7 +7,7 @@
 
 All three run in one process on the same transitions, their calls interleaved in rounds (the
 machine's speed drifts): each figure is the median over the rounds of the mean time per call.
-The project's update is ``buffer.sample()`` then :meth:`uavvlc.learn.algorithms.ddpg_update.Updater.step`.
+The project's update is ``buffer.sample()`` then :meth:`uavvlc.learn.run.update.Updater.update` per batch.
 """
 
 from __future__ import annotations
@@ -24,9 +24,12 @@ from uavvlc.bench.naive import NaiveUpdate
 from uavvlc.bench.timing import ratio, time_calls
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
-from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss
-from uavvlc.learn.config import DdpgConfig, TrainConfig, family_algorithms, load_group_option
+from uavvlc.learn.algorithms.ddpg import DdpgConfig, build_loss, ddpg_stages
+from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
+from uavvlc.learn.compose import family_algorithms, load_group_option
+from uavvlc.learn.config import TrainConfig
 from uavvlc.learn.designs.agent_done import AgentDone
+from uavvlc.learn.run.update import Updater
 
 PAPER_ALGORITHMS = family_algorithms("ddpg")  # the eager limit is the paper's family's update
 NETWORK_KEYS = ("actor_hidden", "local_critic_hidden", "global_critic_hidden")
@@ -75,7 +78,7 @@ def update_calls(algo: DdpgConfig, hp: TrainConfig, data, per_sample: int) -> di
     env = UavVlcEnv(ScenarioConfig(), batch_size=1, seed=0)
     torch.manual_seed(0)
     loss = build_loss(env, algo, hp)
-    updater = Updater(loss, algo, hp)
+    updater = Updater(ddpg_stages(loss, algo, hp), SoftTargetUpdate(loss, hp.tau))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(data)))
     buffer.extend(data)
     limit = EagerLimit.from_loss(loss, hp)
@@ -83,12 +86,16 @@ def update_calls(algo: DdpgConfig, hp: TrainConfig, data, per_sample: int) -> di
     n_agents, obs_dim = data["agents", "observation"].shape[-2:]
     naive = NaiveUpdate(algo, hp, n_agents, obs_dim, data["agents", "action"].shape[-1])
 
+    def project_updates():  # the training loop's: one sample of the frame's batches, split
+        for batch in buffer.sample(per_sample * hp.batch_size).split(hp.batch_size):
+            updater.update(batch)
+
     def naive_updates():
         for _ in range(per_sample):
             naive.step(buffer.sample(hp.batch_size))
 
     return {
-        "project": lambda: updater.run(buffer, per_sample),
+        "project": project_updates,
         "limit": lambda: limit.run(storage, per_sample),
         "naive": naive_updates,
     }

@@ -27,6 +27,11 @@ class BlockGenerator:
         self.generators = list(generators)
 
     @classmethod
+    def global_stream(cls) -> BlockGenerator:
+        """One block whose stream is torch's global (CPU) generator: a run of one seed's."""
+        return cls([torch.default_generator])
+
+    @classmethod
     def seeded(cls, seeds: Sequence[int], device: str | torch.device = "cpu") -> BlockGenerator:
         """Block k from a fresh generator seeded ``seeds[k]``."""
         generators = []
@@ -77,10 +82,27 @@ class BlockGenerator:
         means, stds = mean.split(block[0]), std.split(block[0])
         return _cat([torch.normal(m, s, generator=g) for m, s, g in zip(means, stds, self.generators, strict=True)])
 
+    def standard_normal(self, shape, dim: int = 0, dtype=None, device=None) -> torch.Tensor:
+        """What ``torch.distributions`` draws for a reparameterized normal sample of ``shape``
+        (``torch.empty(shape).normal_()``), block by block along ``dim`` (the batch's first dim
+        after a sample shape's)."""
+        shape = tuple(shape)
+        if dim >= len(shape) or shape[dim] % self.blocks:
+            raise ValueError(
+                f"BlockGenerator: shape {list(shape)} does not split into {self.blocks} blocks on dim {dim}"
+            )
+        block = (*shape[:dim], shape[dim] // self.blocks, *shape[dim + 1 :])
+        parts = [torch.empty(block, dtype=dtype, device=device).normal_(generator=g) for g in self.generators]
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim)
+
     @contextmanager
     def as_global(self, block: int) -> Iterator[None]:
         """Torch's global generator in block ``block``'s state while the body runs (for code that
-        draws from the global one, as TorchRL's specs and samplers do), that block's stream after."""
+        draws from the global one, as TorchRL's specs and samplers do), that block's stream after
+        (a block whose stream is torch's global generator itself: the body runs as it is)."""
+        if self.generators[block] is torch.default_generator:
+            yield
+            return
         saved = torch.get_rng_state()
         torch.set_rng_state(self.generators[block].get_state())
         try:

@@ -1,10 +1,12 @@
 """The algorithm families behind one seam (:class:`~uavvlc.learn.algorithms.base.Algorithm`), by
-``algo.family``: the loop builds its run's with :func:`make_algorithm` and names none of them.
+``algo.family``: each family's config (:data:`ALGO_CONFIGS`) names its class and says what it can
+do; the loops build a run's algorithm with :func:`make_algorithm` and name none of them.
 
 - ``ddpg``: the paper's five (modified, modified_team, maddpg, dec_maddpg, ddpg), one loss module
   (:mod:`.ddpg`);
-- ``sac``: masac and isac on TorchRL's ``SACLoss`` (:mod:`.sac`);
-- ``ppo``: mappo and ippo on TorchRL's ``ClipPPOLoss`` with GAE (:mod:`.ppo`).
+- ``sac``: masac and isac on TorchRL's ``SACLoss`` arithmetic (:mod:`.sac`);
+- ``ppo``: mappo and ippo on TorchRL's ``ClipPPOLoss`` arithmetic with GAE (:mod:`.ppo`);
+- ``td3``: matd3 and itd3 on TorchRL's ``TD3Loss`` (:mod:`.td3`), the example of docs/algorithms.md.
 
 How to add one: docs/algorithms.md.
 """
@@ -15,18 +17,22 @@ from contextlib import contextmanager
 
 import torch
 
-from uavvlc.learn.algorithms.base import Algorithm, NonFiniteLoss
-from uavvlc.learn.algorithms.ddpg import DdpgFamily
-from uavvlc.learn.algorithms.ppo import PpoFamily
-from uavvlc.learn.algorithms.sac import SacFamily
-from uavvlc.learn.config import RunConfig
+from uavvlc.learn.algorithms.base import Algorithm, NonFiniteLoss, UpdateStage, check_finite
+from uavvlc.learn.algorithms.ddpg import DdpgConfig
+from uavvlc.learn.algorithms.ppo import PpoConfig
+from uavvlc.learn.algorithms.sac import SacConfig
+from uavvlc.learn.algorithms.td3 import Td3Config
+from uavvlc.learn.config import AlgoConfig, RunConfig
 
-FAMILIES: dict[str, type[Algorithm]] = {"ddpg": DdpgFamily, "sac": SacFamily, "ppo": PpoFamily}
+#: every family's config, by ``algo.family`` (``conf/algo/<name>.yaml`` names ``<family>_schema``)
+ALGO_CONFIGS: dict[str, type[AlgoConfig]] = {
+    config.family_name(): config for config in (DdpgConfig, SacConfig, PpoConfig, Td3Config)
+}
 
 
 def algorithm_class(run: RunConfig) -> type[Algorithm]:
-    """The family that trains ``run``'s algorithm (its ``algo.family``, checked by validate_run)."""
-    return FAMILIES[run.algo.family]
+    """The family that trains ``run``'s algorithm (its config's ``associated_class``)."""
+    return type(run.algo).associated_class()
 
 
 @contextmanager
@@ -43,8 +49,8 @@ def scenario_dtype(run: RunConfig):
 
 def make_algorithm(run: RunConfig, env, anneal_frames: int, seeds: list[int] | None = None) -> Algorithm:
     """``run``'s algorithm over ``env`` (the agents' env, ``uavvlc.learn.designs.env.make_env``);
-    ``seeds``: a batched run's, its env ``len(seeds)`` blocks of ``train.num_envs`` scenarios.
-    Its networks, losses and optimizers are in the scenario's dtype (:func:`scenario_dtype`)."""
+    ``seeds``: the run's seeds (more than one: a batched run, its env ``len(seeds)`` blocks of
+    ``train.num_envs`` scenarios). Its networks and losses are in the scenario's dtype."""
     with scenario_dtype(run):
         return algorithm_class(run)(run, env, anneal_frames, seeds)
 
@@ -56,10 +62,12 @@ def make_actor(run: RunConfig, env, seeds: int = 1):
 
 
 __all__ = [
-    "FAMILIES",
+    "ALGO_CONFIGS",
     "Algorithm",
     "NonFiniteLoss",
+    "UpdateStage",
     "algorithm_class",
+    "check_finite",
     "make_actor",
     "make_algorithm",
     "scenario_dtype",

@@ -1,187 +1,228 @@
 """The paper's family (SPEC 8): ``modified``, ``modified_team``, ``maddpg``, ``dec_maddpg``, ``ddpg``.
 
 One loss module for the five (:class:`~uavvlc.learn.algorithms.ddpg_loss.MultiAgentDDPGLoss`, what
-tells them apart is which critics exist: ``conf/algo/<name>.yaml``), its updates
-(:class:`~uavvlc.learn.algorithms.ddpg_update.Updater`: critics every update, actors and soft
-targets every ``policy_delay``-th), TorchRL's Gaussian exploration annealed over the run, the
-replay and n-step windows of :mod:`.off_policy`, and the SPEC 8b demonstrations with their
-behaviour-cloning term. It carries the seed dimension: with ``seeds`` (a batched run) its networks
-stack the seeds, each seed's initial weights those of its single run, each seed's random draws from
-its own stream.
+tells them apart is which critics exist: ``conf/algo/<name>.yaml``), two optimizer steps per update
+(the critics every update, the actors every ``policy_delay``-th, the soft targets after them),
+TorchRL's Gaussian exploration annealed over the run, and the SPEC 8b demonstrations' behaviour-
+cloning term. Seeds batch: each seed's initial weights those of its single run, each seed's random
+draws (exploration, TD3's target smoothing) from its own stream.
 """
 
 from __future__ import annotations
 
-import torch
+from dataclasses import dataclass
+
+from omegaconf import MISSING
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from uavvlc.env.streams import BlockGenerator
-from uavvlc.learn.algorithms.ddpg_update import Updater, build_loss, summarize, summarize_seeds
-from uavvlc.learn.algorithms.exploration import make_exploration
-from uavvlc.learn.algorithms.off_policy import OffPolicyAlgorithm
-from uavvlc.learn.networks.ddpg import make_actor
-from uavvlc.learn.networks.seed_state import load_seed_loss_states, seed_loss_state, seed_optimizer_state
+from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
+from uavvlc.learn.algorithms.ddpg_loss import MultiAgentDDPGLoss
+from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
+from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
+from uavvlc.learn.config import AlgoConfig, RunConfig
+from uavvlc.learn.config.rules import replay_rules
+from uavvlc.learn.networks.ddpg import make_actor, make_global_critic, make_local_critic
+from uavvlc.learn.networks.stacked import seed_means
 from uavvlc.learn.records import checkpoint
 
+CRITICS = ("decentralized", "centralized", "joint")
 
-class DdpgFamily(OffPolicyAlgorithm):
+
+@dataclass
+class DdpgConfig(AlgoConfig):
+    """The paper's family (SPEC 8): modified, modified_team, maddpg, dec_maddpg, ddpg, one loss module.
+
+    What tells them apart is set in their ``conf/algo/<name>.yaml`` (``MISSING`` here); the TD3
+    target smoothing of the global critics is SPEC 8's for every algorithm that has them.
+    """
+
+    family: str = "ddpg"
+    # the per-agent critic: decentralized Q_f(o_f, a_f), centralized Q_f(o, a), or "joint" (ddpg:
+    # one agent over the joint observation and action, with one critic on the team reward)
+    critic: str = MISSING
+    twin_global_critic: bool = MISSING  # Q_G1, Q_G2(o, a) on r_G with TD3 targets
+    policy_delay: int = MISSING  # actors and targets change every d critic updates
+    # an extension beyond SPEC 8 (false in every algorithm of the paper): a twin of each per-agent
+    # critic with TD3 targets, a test of its overestimation (docs/results/tuning/)
+    twin_local_critic: bool = False
+    target_noise: float = 0.2  # target-policy smoothing of the twin critics' targets
+    target_noise_clip: float = 0.5
+
+    def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
+        return [
+            ("algo.critic", self.critic in CRITICS, f"one of {list(CRITICS)}"),
+            ("algo.policy_delay", self.policy_delay >= 1, "an integer >= 1"),
+            ("algo.target_noise", self.target_noise >= 0, "a number >= 0"),
+            ("algo.target_noise_clip", self.target_noise_clip >= 0, "a number >= 0"),
+            *replay_rules(run),
+        ]
+
+    @classmethod
+    def associated_class(cls) -> type[Algorithm]:
+        return DdpgFamily
+
+    @classmethod
+    def batches_seeds(cls) -> bool:
+        return True
+
+
+def build_loss(
+    env,
+    algo: DdpgConfig,
+    hp,
+    split=None,
+    *,
+    actor=None,
+    bc_weight: float = 0.0,
+    seeds: int = 1,
+    noise_generator=None,
+    critic_layer_norm: bool = False,
+    bc_alpha: float | None = None,
+) -> MultiAgentDDPGLoss:
+    """The algorithm's critics over ``actor`` (None: an actor built here), wrapped in the one loss module.
+
+    ``env``: the env the actors act in (under partial control [D15] a
+    :class:`~uavvlc.learn.designs.env.ControlledEnv`, whose action spec is the agents' part, and
+    ``split`` says which part that is). ``seeds``: that many runs' networks stacked;
+    ``noise_generator``: the seeds' streams for the target smoothing (None: torch's global).
+    ``critic_layer_norm``: LayerNorm in every critic (RLPD); ``bc_alpha``: TD3+BC's normalised
+    weight of the Q term."""
+    if actor is None:
+        actor = make_actor(env, hp.actor_hidden, joint=algo.critic == "joint", seeds=seeds)
+    norm = {"seeds": seeds, "layer_norm": critic_layer_norm}
+    local_critic = make_local_critic(env, hp.local_critic_hidden, algo.critic, **norm)
+    global_critic = make_global_critic(env, hp.global_critic_hidden, **norm) if algo.twin_global_critic else None
+    twin = make_local_critic(env, hp.local_critic_hidden, algo.critic, **norm) if algo.twin_local_critic else None
+    return MultiAgentDDPGLoss(
+        actor,
+        local_critic,
+        global_critic,
+        algo,
+        gamma=hp.gamma,
+        local_critic_twin=twin,
+        saturation_penalty=hp.actor_saturation_penalty,
+        split=split,
+        bc_weight=bc_weight,
+        bc_alpha=bc_alpha,
+        n_step=hp.n_step,
+        noise_generator=noise_generator,
+    )
+
+
+def ddpg_stages(loss: MultiAgentDDPGLoss, algo: DdpgConfig, hp, demonstrations=None) -> list[UpdateStage]:
+    """The critics' step (every update, ``train.lr_critic``), then the actors' (every
+    ``policy_delay``-th, after the critics', ``train.lr_actor``; with ``demonstrations``, a replay of
+    them, each actor update draws a batch of ``train.batch_size`` for the behaviour-cloning term)."""
+
+    def actor_loss(batch: TensorDictBase) -> TensorDictBase:
+        demos = None if demonstrations is None else demonstrations.sample(hp.batch_size)
+        return loss.actor_loss(batch, demos)
+
+    critics = ("loss_local_critic", *(["loss_global_critic"] if loss.has_global else []))
+    return [
+        UpdateStage("critic", loss.critic_loss, critics, [{"params": loss.critic_parameters(), "lr": hp.lr_critic}]),
+        UpdateStage(
+            "actor",
+            actor_loss,
+            ("loss_actor",),
+            [{"params": loss.actor_parameters(), "lr": hp.lr_actor}],
+            policy_terms=("loss_actor",),
+            every=algo.policy_delay,
+        ),
+    ]
+
+
+class DdpgFamily(Algorithm):
     """The paper's five algorithms; see the module docstring."""
 
-    checkpoint_keys = ("loss", "updater", "buffer", "noise")
+    checkpoint_keys = ("loss", "noise")
 
     def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
         super().__init__(run, env, anneal_frames, seeds)
-        self.demonstrations = None  # the behaviour-cloning term's replay of demonstrations (a single run's)
-        self.streams = self.device_streams = None  # a batched run's per-seed streams
-        if self.seeds == 1:
-            self._setup_single()
-        else:
-            self._setup_batched()
-        self._setup_data()
-
-    @property
-    def actor_options(self) -> dict:
-        return {
-            "actor_scale": self.actor_scale,
-            "action_penalty": self.action_penalty,
-            "critic_layer_norm": self.critic_layer_norm,
-            "bc_alpha": self.run.design.bc_alpha,
-        }
+        design = run.design
+        # the behaviour-cloning term's replay of clean demonstrations (demonstrations: a single run's)
+        self.demonstrations = None
+        if design.demonstrations and design.bc_weight:
+            self.demonstrations = TensorDictReplayBuffer(
+                storage=LazyTensorStorage(max(1, design.demonstrations), device=env.device)
+            )
+        spec = env.full_action_spec_unbatched
+        self.noise = make_exploration(self.hp, spec, anneal_frames, generator=self.device_streams)
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
         return make_actor(env, run.train.actor_hidden, joint=run.algo.critic == "joint", seeds=seeds)
 
-    def _setup_single(self) -> None:
-        """The networks from torch's global generator (seeded with the run's seed), as SPEC 8's run."""
-        env, design = self.env, self.run.design
-        self.loss = build_loss(env, self.algo, self.hp, self.split, bc_weight=design.bc_weight, **self.actor_options)
-        if design.demonstrations and design.bc_weight:
-            self.demonstrations = self._replay(max(1, design.demonstrations))
-        self.updater = Updater(self.loss, self.algo, self.hp, self.demonstrations, burn_in=self.burn_in)
-        self.noise = make_exploration(self.hp, env.full_action_spec_unbatched, self.anneal_frames)
-
-    def _setup_batched(self) -> None:
-        """Seed k's networks as its single run builds them (from torch's generator seeded k), stacked;
-        seed k's stream then continues where that generator is: what torch's global generator is to
-        its single run (the random first actions, the exploration noise, the replay's batches, TD3's
-        target smoothing)."""
-        env, singles, streams = self.env, [], []
-        saved = torch.get_rng_state()
-        for seed in self.seed_values:
-            torch.manual_seed(seed)
-            singles.append(build_loss(env, self.algo, self.hp, self.split, **self.actor_options))
-            stream = torch.Generator(device=env.device)
-            stream.set_state(torch.get_rng_state())
-            streams.append(stream)
-        torch.set_rng_state(saved)
-        self.streams = BlockGenerator(streams)
-        # where draws on the device's tensors come from: these streams on CPU; on another device
-        # generators of its own, seeded by the seeds (independent, not a single run's numbers)
-        on_cpu = torch.device(env.device).type == "cpu"
-        self.device_streams = self.streams if on_cpu else BlockGenerator.seeded(self.seed_values, env.device)
-        self.template = singles[0].state_dict()  # the format of a seed's loss state
-        self.actor_template = singles[0].actor_network.state_dict()  # and of its actor's
-        self.loss = build_loss(
-            env,
+    def make_loss(self, actor, seeds: int, streams) -> MultiAgentDDPGLoss:
+        design = self.run.design
+        return build_loss(
+            self.env,
             self.algo,
             self.hp,
             self.split,
-            seeds=self.seeds,
-            noise_generator=self.device_streams,
-            **self.actor_options,
+            actor=actor,
+            bc_weight=design.bc_weight if seeds == 1 else 0.0,
+            seeds=seeds,
+            noise_generator=streams,
+            critic_layer_norm=self.critic_layer_norm,
+            bc_alpha=design.bc_alpha,
         )
-        load_seed_loss_states(self.loss, [single.state_dict() for single in singles])
-        self.updater = Updater(
-            self.loss, self.algo, self.hp, streams=self.streams, names=self.seed_values, burn_in=self.burn_in
-        )
-        getattr(env, "base_env", env).action_generator = self.device_streams  # the random first actions
-        spec = env.full_action_spec_unbatched
-        self.noise = make_exploration(self.hp, spec, self.anneal_frames, generator=self.device_streams)
 
-    # -- the policies ----------------------------------------------------------------------------
-    @property
-    def actor(self):
-        return self.loss.actor_network
+    def update_stages(self) -> list[UpdateStage]:
+        return ddpg_stages(self.loss, self.algo, self.hp, self.demonstrations)
+
+    def target_update(self) -> SoftTargetUpdate:
+        return SoftTargetUpdate(self.loss, tau=self.hp.tau)
 
     def collection_policy(self):
-        return TensorDictSequential(self.loss.actor_network, self.noise)
+        return TensorDictSequential(self.actor, self.noise)
 
-    # -- the data and the updates ----------------------------------------------------------------
-    def collect_demonstrations(self) -> None:
-        """The heuristic's demonstrations into the replay (noisy) and, for the behaviour-cloning
-        term, their clean actions into a buffer of their own."""
-        data = super().collect_demonstrations()
-        if data is not None and self.demonstrations is not None:
+    def demonstrations_collected(self, data: TensorDictBase) -> None:
+        """The demonstrations' clean actions (and observations) for the behaviour-cloning term."""
+        if self.demonstrations is not None:
             keys = self.loss.tensor_keys
             self.demonstrations.extend(data.select(keys.observation, keys.demonstration_action).reshape(-1))
 
-    def update(self, due: int, should_stop=None):
-        return self.updater.run(self.sampled if self.seeds == 1 else self.buffers, due, should_stop=should_stop)
-
-    @property
-    def updates(self) -> int:
-        return self.updater.updates
-
     def frame_done(self, frame: int) -> None:
         """The exploration's sigma, annealed linearly over ``anneal_frames`` frames."""
-        hp = self.hp
-        done = min(1.0, frame / self.anneal_frames)
-        self.noise.sigma.fill_(
-            hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * done
-        )
+        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
 
     def frame_metrics(self) -> dict[str, float]:
         return {"exploration_sigma": float(self.noise.sigma)}
 
     def summarize(self, terms: TensorDictBase) -> list[dict[str, float]]:
+        """Per seed (every entry seed-major on dim 0). A single run's ddpg holds its joint critic's
+        value expanded to every agent (:attr:`MultiAgentDDPGLoss.expanded_outputs`), the stacked one
+        copied: each seed's block is expanded again from its first row, so that its mean sums in a
+        single run's order; one seed's entries are the whole tensors' means, as they always were."""
         if self.seeds == 1:
-            return [summarize(terms)]
-        return summarize_seeds(terms, self.seeds, self.loss.expanded_outputs)
+            return [{key: value.float().mean().item() for key, value in terms.items()}]
+        means = {}
+        for key, value in terms.items():
+            value = value.float()
+            if key in self.loss.expanded_outputs:
+                blocks = [block[:1].expand_as(block) for block in value.chunk(self.seeds)]
+                means[key] = [block.mean().item() for block in blocks]
+            else:
+                means[key] = seed_means(value, self.seeds).tolist()
+        return [{key: values[k] for key, values in means.items()} for k in range(self.seeds)]
 
     # -- checkpoints -----------------------------------------------------------------------------
     def required_keys(self) -> list[str]:
         return [*super().required_keys(), *(["demonstrations"] if self.demonstrations is not None else [])]
 
     def state_dict(self) -> dict:
-        """A single run's entries (a batched run's seed k: :meth:`seed_state_dict`)."""
         demonstrations = self.demonstrations
         return {
             "loss": self.loss.state_dict(),
-            "updater": self.updater.state_dict(),
-            **self.replay_state(),
             "demonstrations": None if demonstrations is None else checkpoint.buffer_state(demonstrations),
             "noise": self.noise.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.updater.load_state_dict(state["updater"])
-        self.load_replay_state(state)
         if self.demonstrations is not None:
             checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
         self.noise.load_state_dict(state["noise"])
-
-    def seed_state_dict(self, k: int) -> dict:
-        """Seed k's entries of a batched run, exactly a single run's."""
-        optimizers = {
-            name: seed_optimizer_state(getattr(self.updater, name).state_dict(), self.seeds, k)
-            for name in ("actor_optim", "critic_optim")
-        }
-        pending = None if self.nstep is None else self.nstep.pending
-        return {
-            "loss": seed_loss_state(self.loss.state_dict(), self.template, self.seeds, k),
-            "updater": optimizers | {"updates": self.updater.updates},
-            "buffer": checkpoint.buffer_state(self.buffers[k]),
-            "demonstrations": None,
-            "demonstration_replay": None,
-            "nstep": None
-            if self.nstep is None
-            else {"pending": None if pending is None else pending.chunk(self.seeds)[k].to_dict()},
-            "noise": self.noise.state_dict(),
-        }
-
-    def seed_actor_state(self, actor_state: dict, k: int) -> dict:
-        """Seed k's part of the stacked actor's weights ``actor_state``, as its single run's actor holds them."""
-        return seed_loss_state(actor_state, self.actor_template, self.seeds, k)

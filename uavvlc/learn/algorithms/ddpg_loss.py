@@ -15,8 +15,6 @@ exist and what each learns (``DdpgConfig``):
 - optionally (``train.actor_saturation_penalty = c > 0``, also beyond SPEC 8, for any algorithm)
   an actor term: ``c mean(x^2)`` of the actors' pre-tanh outputs ``x``, whose tanh passes almost
   no gradient once saturated;
-- optionally (``design.action_penalty = lambda > 0``, residual learning's safeguard, SPEC 8b) an
-  actor term ``lambda mean ||a||^2`` of the actors' actions (a residual design's correction).
 
 The actor of agent f maximizes its critics at its own policy action, the other agents' actions
 coming from the batch (MADDPG): ``-(Q_G1(o, a_-f, pi_f(o_f)) + Q_f(o_f, pi_f(o_f)))`` for
@@ -31,8 +29,8 @@ taken per seed, and the losses are ``[S]`` (their sum is what is differentiated:
 get exactly seed k's gradient). A batch ``[n]`` is one seed's, and its losses are scalars.
 
 Target networks are copies of the online networks (``_target_*``, hidden from ``parameters()`` as
-TorchRL hides its target parameters), moved by :class:`SoftTargetUpdate`; the TD(0) return comes
-from TorchRL's value estimator (``make_value_estimator``).
+TorchRL hides its target parameters), moved by ``uavvlc.learn.algorithms.soft_update.SoftTargetUpdate``;
+the TD(0) return comes from TorchRL's value estimator (``make_value_estimator``).
 """
 
 from __future__ import annotations
@@ -49,7 +47,6 @@ from torchrl.objectives.utils import ValueEstimators
 from torchrl.objectives.value import TD0Estimator
 
 from uavvlc.env.actions import ControlSplit
-from uavvlc.learn.config import DdpgConfig
 from uavvlc.learn.networks.stacked import (
     batch_first,
     joint_input,
@@ -61,7 +58,7 @@ from uavvlc.learn.networks.stacked import (
 from uavvlc.learn.networks.stacked import member_first as to_member_first
 
 #: the actor objective's terms that are penalties, not critics' values (TD3+BC's scale leaves them)
-PENALTY_TERMS = ("saturation", "action")
+PENALTY_TERMS = ("saturation",)
 
 
 class MultiAgentDDPGLoss(LossModule):
@@ -99,11 +96,10 @@ class MultiAgentDDPGLoss(LossModule):
         actor: TensorDictSequential,
         local_critic: TensorDictModule,
         global_critic: TensorDictModule | None,
-        algo: DdpgConfig,
+        algo,
         gamma: float,
         local_critic_twin: TensorDictModule | None = None,
         saturation_penalty: float = 0.0,
-        action_penalty: float = 0.0,
         split: ControlSplit | None = None,
         bc_weight: float = 0.0,
         n_step: int = 1,
@@ -123,7 +119,6 @@ class MultiAgentDDPGLoss(LossModule):
         self.split = None if split is None or split.full else split
         self.gamma = gamma
         self.saturation_penalty = float(saturation_penalty)
-        self.action_penalty = float(action_penalty)  # lambda of lambda ||a||^2 on the agents' (residual) action
         self.actor_network = actor
         self.local_critic = local_critic
         self.global_critic = global_critic
@@ -195,7 +190,7 @@ class MultiAgentDDPGLoss(LossModule):
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         keys = self.tensor_keys
-        self._value_estimator.set_keys(
+        self.value_estimator.set_keys(
             reward=keys.reward, done=keys.done, terminated=keys.terminated, steps_to_next_obs=keys.steps_to_next_obs
         )
         self.global_value_estimator.set_keys(
@@ -271,7 +266,7 @@ class MultiAgentDDPGLoss(LossModule):
             local_next = self.local_value(next_obs, executed, target=True)
         local_next = self._as_batch(batch, batch_first(local_next, self.seeds))  # [(S,) n, F, 1]
         targets = {
-            "local": self._value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
+            "local": self.value_estimator.value_estimate(self._local_reward_source(batch), next_value=local_next)
         }
         if self.has_global:
             # the noise is drawn batch-first, as the actions are stored
@@ -389,8 +384,6 @@ class MultiAgentDDPGLoss(LossModule):
             terms["global"] = self.nets["global_critic"].net.member_of_each_seed(per_seed, 0, detach=True).flatten(0, 1)
         if self.saturation_penalty:  # -c mean_A(x^2) of the pre-tanh outputs: pulls them off the bounds
             terms["saturation"] = -self.saturation_penalty * pre_tanh.pow(2).mean(-1, keepdim=True)
-        if self.action_penalty:  # -lambda ||a||^2 of the agents' action (a residual's size: residual learning)
-            terms["action"] = -self.action_penalty * pre_tanh.tanh().pow(2).sum(-1, keepdim=True)
         return terms
 
     def actor_loss(self, batch: TensorDictBase, demonstrations: TensorDictBase | None = None) -> TensorDict:
@@ -429,27 +422,3 @@ class MultiAgentDDPGLoss(LossModule):
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         return self.critic_loss(batch).update(self.actor_loss(batch))
-
-
-class SoftTargetUpdate:
-    """TorchRL's ``SoftUpdate`` for this loss: ``target <- (1 - tau) target + tau online``.
-
-    One ``lerp_`` per stacked weight tensor (about 20 for ``modified``), where TorchRL's updater
-    walks its parameter tensordicts key by key (about 3 ms a call at the quick sizes).
-    """
-
-    def __init__(self, loss: MultiAgentDDPGLoss, tau: float):
-        self.tau = float(tau)
-        online, target = loss.online_networks(), loss.target_networks()
-        pairs = [
-            (t, o) for name in online for t, o in zip(target[name].parameters(), online[name].parameters(), strict=True)
-        ]
-        # a batched run (train.seeds): one lerp_ per seed's block, so that every seed's numbers are
-        # rounded as its own run rounds them (a vectorized kernel rounds a tensor's tail apart)
-        seeds = loss.seeds
-        self.pairs = [(t_k, o_k) for t, o in pairs for t_k, o_k in zip(t.chunk(seeds), o.chunk(seeds), strict=True)]
-
-    @torch.no_grad()
-    def step(self) -> None:
-        for target, online in self.pairs:
-            target.lerp_(online, self.tau)

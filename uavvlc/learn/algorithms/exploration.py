@@ -52,3 +52,10 @@ def make_exploration(
         action_key=ACTION,
     )
     return AdditiveGaussianModule(**args) if generator is None else SeedGaussianNoise(**args, generator=generator)
+
+
+def annealed_sigma(hp: TrainConfig, frame: int, anneal_frames: int) -> float:
+    """The exploration's sigma after ``frame`` frames: ``train.exploration_sigma_init`` to
+    ``train.exploration_sigma_end``, linearly over ``anneal_frames`` frames, then held."""
+    done = min(1.0, frame / anneal_frames)
+    return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * done

@@ -1,8 +1,9 @@
-"""The learning layer's configuration, in one home: the structured configs (:mod:`.schema`, the
-algorithm families' own in :mod:`.algorithms`), their checks (:mod:`.checks`) and how a composed
-Hydra config, or a checkpoint's, becomes a checked :class:`RunConfig` (:mod:`.compose`)."""
+"""The learning layer's configuration, in one home: the structured configs (:mod:`.schema`; each
+algorithm family's own beside its family, ``uavvlc/learn/algorithms/``), their checks
+(:mod:`.checks`) and the rules the families' configs share (:mod:`.rules`). How a composed Hydra
+config, or a checkpoint's, becomes a checked :class:`RunConfig` needs the families' configs, so it
+sits above the algorithms (``uavvlc.learn.compose``)."""
 
-from uavvlc.learn.config.algorithms import ALGO_SCHEMAS, CRITICS, DdpgConfig, PpoConfig, SacConfig
 from uavvlc.learn.config.checks import (
     DEVICES,
     LOGGERS,
@@ -16,7 +17,6 @@ from uavvlc.learn.config.checks import (
     not_batched,
     validate_run,
 )
-from uavvlc.learn.config.compose import algorithm_family, family_algorithms, load_group_option
 from uavvlc.learn.config.schema import (
     ALGORITHMS,
     CONF_DIR,
@@ -25,18 +25,16 @@ from uavvlc.learn.config.schema import (
     ControlConfig,
     DesignConfig,
     LoggerConfig,
+    OnPolicyConfig,
     RunConfig,
     TrainConfig,
-    register_configs,
     run_frames,
     short_dirname,
 )
 
 __all__ = [
     "ALGORITHMS",
-    "ALGO_SCHEMAS",
     "CONF_DIR",
-    "CRITICS",
     "DEVICES",
     "LOGGERS",
     "MAX_SEED",
@@ -46,21 +44,15 @@ __all__ = [
     "WAYPOINTS",
     "AlgoConfig",
     "ControlConfig",
-    "DdpgConfig",
     "DesignConfig",
     "LoggerConfig",
-    "PpoConfig",
+    "OnPolicyConfig",
     "RunConfig",
-    "SacConfig",
     "TrainConfig",
-    "algorithm_family",
     "check_device",
     "control_split",
     "device_problem",
-    "family_algorithms",
-    "load_group_option",
     "not_batched",
-    "register_configs",
     "run_frames",
     "short_dirname",
     "validate_run",

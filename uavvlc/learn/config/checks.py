@@ -5,13 +5,11 @@ from __future__ import annotations
 
 from uavvlc.config import ConfigError, ScenarioConfig, non_finite_problems
 from uavvlc.env.actions import CONTROLLERS, ControlSplit
-from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
 from uavvlc.learn.config.schema import (
     ALGORITHMS,
     RESIDUAL_BASES,
     RESIDUAL_MOTIONS,
     WAYPOINTS,
-    AlgoConfig,
     ControlConfig,
     DesignConfig,
     LoggerConfig,
@@ -70,9 +68,10 @@ def validate_run(run: RunConfig) -> RunConfig:
 def not_batched(run: RunConfig) -> list[str]:
     """The settings of ``run`` that a batched run (``train.seeds > 1``) does not do (yet): with any
     of them ``train.seeds`` runs its seeds one after another (``uavvlc.learn.seeds.sequence``), and
-    the ladder runs them one job each."""
+    the ladder runs them one job each. Whether a family batches is its config's capability
+    (``AlgoConfig.batches_seeds``)."""
     settings = ["design.demonstrations"] if run.design.demonstrations else []
-    if run.algo.family != "ddpg":  # the seed dimension is carried by the paper's family's networks only
+    if not run.algo.batches_seeds():
         settings.append(f"algo={run.algo.name!r}")
     return settings + ([f"logger.backend={run.logger.backend!r}"] if run.logger.backend != "csv" else [])
 
@@ -94,21 +93,13 @@ def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
 def _algo_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
     """The algorithm's name and family, then its family's own rules (``AlgoConfig.rules``)."""
     algo = run.algo
-    schema = ALGO_SCHEMAS.get(algo.family)
+    family = type(algo).family_name()
+    allowed = f"{family!r} (the family of conf/algo/{algo.name}.yaml)" if family else "a family's (its config's)"
     rules = [
         ("algo.name", algo.name in ALGORITHMS, f"one of {list(ALGORITHMS)}"),
-        ("algo.family", schema is not None, f"one of {list(ALGO_SCHEMAS)}"),
+        ("algo.family", family is not None and algo.family == family, allowed),
     ]
-    if schema is None:
-        return rules
-    rules.append(
-        ("algo.family", type(algo) is schema, f"{_family_of(algo)!r} (the family of conf/algo/{algo.name}.yaml)")
-    )
-    return rules + algo.rules(run)
-
-
-def _family_of(algo: AlgoConfig) -> str:
-    return next((name for name, schema in ALGO_SCHEMAS.items() if type(algo) is schema), "?")
+    return rules + (algo.rules(run) if family is not None else [])
 
 
 def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:

@@ -1,18 +1,19 @@
 """Structured configs of the learning side (SPEC 8), registered in Hydra's ConfigStore.
 
-``algo`` names the algorithm and its family (each family's own keys: :mod:`.algorithms`);
+``algo`` names the algorithm and its family (each family's own keys: its config, beside its class in
+``uavvlc/learn/algorithms/``);
 ``train`` holds the hyperparameters and the budget; ``logger`` where metrics go; ``control`` and
 ``design`` partial control [D15] and the designs of SPEC 8b. Hydra checks keys and types against
-these dataclasses when it composes; :func:`uavvlc.learn.config.checks.validate_run` checks ranges
-and names before any work starts.
+these dataclasses when it composes (``uavvlc.learn.compose`` registers them in its ConfigStore);
+:func:`uavvlc.learn.config.checks.validate_run` checks ranges and names before any work starts.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from omegaconf import MISSING, OmegaConf
+from omegaconf import MISSING
 
 from uavvlc.config import ScenarioConfig
 
@@ -26,8 +27,9 @@ ALGORITHMS = tuple(
 @dataclass
 class AlgoConfig:
     """Which algorithm trains the agents: its name (``conf/algo/<name>.yaml``) and its family, the
-    module of ``uavvlc/learn/algorithms/`` that trains it. Each family's own keys are in its schema,
-    a subclass of this one (:mod:`uavvlc.learn.config.algorithms`)."""
+    module of ``uavvlc/learn/algorithms/`` that trains it. Each family's own keys are in its config,
+    a subclass of this one beside its family's class (``uavvlc/learn/algorithms/<family>.py``),
+    which also says what the family can do (the capabilities below, BenchMARL's ``AlgorithmConfig``)."""
 
     name: str = MISSING
     family: str = MISSING  # ddpg (the paper's five), sac (masac, isac) or ppo (mappo, ippo)
@@ -36,6 +38,47 @@ class AlgoConfig:
         """The family's checks of ``run`` as ``(key, ok, allowed)``: its own keys, and the settings
         of other groups it does not do (refused naming the pair)."""
         return []
+
+    @classmethod
+    def family_name(cls) -> str | None:
+        """The family this config is the schema of (its ``family`` default; None: no family's)."""
+        default = next(f.default for f in fields(cls) if f.name == "family")
+        return None if default is MISSING else default
+
+    @classmethod
+    def associated_class(cls) -> type:
+        """The family's ``Algorithm`` (BenchMARL's ``associated_class``)."""
+        raise NotImplementedError(f"{cls.__name__} is no family's config")
+
+    @classmethod
+    def on_policy(cls) -> bool:
+        """Learns from a rollout of its own policy, then drops it (the on-policy loop)."""
+        return False
+
+    @classmethod
+    def batches_seeds(cls) -> bool:
+        """Trains ``train.seeds`` seeds as one batch (networks stacked over seeds, each seed's numbers
+        those of its run alone); else ``train.seeds`` runs them one after another."""
+        return False
+
+    @classmethod
+    def needs_differentiable_env(cls) -> bool:
+        """Learns through the env's physics (its actor in the env's graph, SPEC 8c)."""
+        return False
+
+
+@dataclass
+class OnPolicyConfig(AlgoConfig):
+    """The keys of the on-policy loop (``uavvlc/learn/run/on_policy.py``): a round of ``epochs``
+    passes of minibatches over every ``rollout_frames`` frames collected, then the rollout dropped."""
+
+    rollout_frames: int = 10  # frames collected (train.num_envs scenarios each) per round of updates
+    epochs: int = 10  # passes over a rollout
+    minibatch_size: int = 200  # decisions per update (a rollout of 800 decisions: 4 updates an epoch)
+
+    @classmethod
+    def on_policy(cls) -> bool:
+        return True
 
 
 @dataclass
@@ -186,20 +229,3 @@ def short_dirname(text: str, limit: int = 100) -> str:
     import hashlib
 
     return f"{text[: limit - 9]}_{hashlib.sha1(text.encode()).hexdigest()[:8]}"
-
-
-def register_configs() -> None:
-    """The structured configs in Hydra's ConfigStore and the ``short_dirname`` resolver of ``conf/``."""
-    from hydra.core.config_store import ConfigStore
-
-    from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
-
-    OmegaConf.register_new_resolver("short_dirname", short_dirname, replace=True)
-
-    cs = ConfigStore.instance()
-    cs.store(name="run_schema", node=RunConfig)
-    cs.store(group="scenario", name="scenario_schema", node=ScenarioConfig)
-    for family, schema in ALGO_SCHEMAS.items():  # conf/algo/<name>.yaml: defaults [<family>_schema]
-        cs.store(group="algo", name=f"{family}_schema", node=schema)
-    cs.store(group="train", name="train_schema", node=TrainConfig)
-    cs.store(group="logger", name="logger_schema", node=LoggerConfig)

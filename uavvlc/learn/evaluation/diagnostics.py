@@ -96,12 +96,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=None, help="default: the run's train.eval_seed")
     args = parser.parse_args(argv)
     algorithm, run = load_trained(args.checkpoint)
-    if run.algo.family != "ddpg":
-        raise SystemExit(
-            f"{args.checkpoint}: algo={run.algo.name}: the diagnostics read the critics of the paper's family "
-            "(algo.family=ddpg) only"
-        )
     loss = algorithm.loss
+    if not callable(getattr(loss, "local_value", None)):  # the per-agent critic Q_f of the paper's family's loss
+        raise SystemExit(
+            f"{args.checkpoint}: algo={run.algo.name}: the diagnostics read a per-agent critic Q_f(o, a) on "
+            "tensors (the paper's family's loss, local_value); this algorithm's loss has none"
+        )
     seed = run.train.eval_seed if args.seed is None else args.seed
     env = make_env(run, args.envs, seed=seed)
     out = critic_bias(loss, env, seed)

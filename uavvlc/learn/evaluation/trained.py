@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from uavvlc.learn.algorithms import Algorithm, make_algorithm
+from uavvlc.learn.compose import checkpoint_run_config
 from uavvlc.learn.designs.env import make_env
-from uavvlc.learn.records.checkpoint import CheckpointError, checkpoint_run_config, load, one_line
+from uavvlc.learn.records.checkpoint import CheckpointError, load, one_line
 
 
 def load_trained(path: str | Path, device: str = "cpu") -> tuple[Algorithm, object]:

@@ -7,7 +7,8 @@ centralized for MADDPG's critics, centralized with one shared network for ddpg's
 The twin global critics are one :class:`~uavvlc.learn.networks.stacked.StackedMLP` of two members over the
 joint observation and action; ddpg's single agent maps the joint observation to the joint action.
 ``seeds``: that many independent runs' networks in one stack (a batched run, ``train.seeds``), their
-inputs seed-major along the batch (:mod:`uavvlc.learn.networks.stacked`).
+inputs seed-major along the batch (:mod:`uavvlc.learn.networks.stacked`). :func:`make_q_value` is a
+critic for TorchRL's own losses (the TD3 family's ``TD3Loss``), a TensorDictModule on the executed action.
 """
 
 from __future__ import annotations
@@ -17,10 +18,13 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.modules import TanhModule
 
+from uavvlc.learn.designs.control import HEURISTIC_ACTION
 from uavvlc.learn.networks.stacked import MultiAgentStackedMLP, StackedMLP, joint_input, member_first, seed_input
 
 OBS = ("agents", "observation")
 ACTION = ("agents", "action")
+EXECUTED_ACTION = ("agents", "executed_action")
+STATE_ACTION_VALUE = ("agents", "state_action_value")
 LOCAL_Q = ("agents", "local_q")
 GLOBAL_Q = ("agents", "global_q")
 
@@ -119,6 +123,39 @@ def make_global_critic(
     inputs, device = obs_dim + env.cfg.action_dim, device or env.device
     net = TwinJointValue(inputs, n_agents, hidden, device=device, seeds=seeds, layer_norm=layer_norm)
     return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[GLOBAL_Q])
+
+
+class ExecutedAction(nn.Module):
+    """The executed action ``[..., F, 3 + 2M]`` from the heuristic's whole action and the agents' part."""
+
+    def __init__(self, split):
+        super().__init__()
+        self.split = split
+
+    def forward(self, heuristic: torch.Tensor, agents: torch.Tensor) -> torch.Tensor:
+        return self.split.merge(heuristic, agents)
+
+
+def make_q_value(env, hidden: list[int], centralised: bool, split, layer_norm: bool = False) -> TensorDictModule:
+    """``Q_f`` on the observations and the executed action (under partial control [D15] the agents'
+    part completed by the heuristic's decision stored beside it), writing ``("agents",
+    "state_action_value")`` ``[..., F, 1]``: the critic TorchRL's losses map over their copies."""
+    n_agents, obs_dim, _ = _sizes(env)
+    net = MultiAgentStackedMLP(
+        obs_dim + env.cfg.action_dim,
+        1,
+        n_agents,
+        centralized=centralised,
+        share_params=False,
+        num_cells=hidden,
+        device=env.device,
+        layer_norm=layer_norm,
+    )
+    if split.full:
+        return TensorDictModule(net, in_keys=[OBS, ACTION], out_keys=[STATE_ACTION_VALUE])
+    merge = TensorDictModule(ExecutedAction(split), in_keys=[HEURISTIC_ACTION, ACTION], out_keys=[EXECUTED_ACTION])
+    value = TensorDictModule(net, in_keys=[OBS, EXECUTED_ACTION], out_keys=[STATE_ACTION_VALUE])
+    return TensorDictSequential(merge, value)
 
 
 def _sizes(env) -> tuple[int, int, int]:

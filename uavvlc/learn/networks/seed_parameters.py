@@ -17,13 +17,17 @@ from torch import nn
 
 
 class SeedParameters:
-    """Per-seed leaf views of stacked parameters (``[S G, ...]`` each, seed-major)."""
+    """Per-seed leaf views of stacked parameters (``[S G, ...]`` each, seed-major); one seed: the
+    parameters themselves."""
 
     def __init__(self, stacked: list[nn.Parameter], seeds: int):
         self.stacked, self.seeds = list(stacked), int(seeds)
         for param in self.stacked:
             if param.shape[0] % self.seeds:
                 raise ValueError(f"SeedParameters: a weight {list(param.shape)} does not split into {seeds} seeds")
+        if self.seeds == 1:  # a run of one seed steps its parameters themselves
+            self.views = [self.stacked]
+            return
         with torch.no_grad():
             # views[k][i]: seed k's slice of stacked weight i, a leaf sharing its memory
             self.views = [
@@ -45,6 +49,8 @@ class SeedParameters:
 
     def share_grads(self) -> None:
         """Each view's gradient: its seed's slice of the stacked weight's (after a backward)."""
+        if self.seeds == 1:
+            return
         for index, param in enumerate(self.stacked):
             if param.grad is None:
                 continue

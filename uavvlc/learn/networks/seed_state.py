@@ -27,8 +27,11 @@ def seed_slice(value: torch.Tensor, seeds: int, seed: int) -> torch.Tensor:
     return value.unflatten(0, (seeds, -1))[seed]
 
 
-def seed_loss_state(batched: dict, template: dict, seeds: int, seed: int) -> dict:
-    """Seed ``seed``'s loss state in the format of ``template`` (a single run's ``loss.state_dict()``)."""
+def seed_loss_state(batched: dict, template: dict | None, seeds: int, seed: int) -> dict:
+    """Seed ``seed``'s loss state in the format of ``template`` (a single run's ``loss.state_dict()``);
+    a run of one seed's is ``batched`` itself."""
+    if seeds == 1:
+        return batched
     out = {}
     for key, single in template.items():
         value = batched[key]
@@ -52,27 +55,30 @@ def load_seed_loss_states(loss, states: list[dict]) -> None:
                 raise ValueError(f"load_seed_loss_states: {key} differs between the seeds and is not stacked")
 
 
-def seed_optimizer_state(batched: dict, seeds: int, seed: int) -> dict:
-    """Seed ``seed``'s part of a batched run's ``optimizer.state_dict()``: a single run's (its
-    parameters numbered ``0 .. P - 1``)."""
-    (group,) = batched["param_groups"]
-    per_seed = len(group["params"]) // seeds
-    first = seed * per_seed
-    state = {
-        index: copy.deepcopy(batched["state"][first + index])
-        for index in range(per_seed)
-        if first + index in batched["state"]
-    }
-    return {"state": state, "param_groups": [{**group, "params": list(range(per_seed))}]}
+def seed_optimizer_state(batched: dict, sizes: list[int], seeds: int, seed: int) -> dict:
+    """Seed ``seed``'s part of a batched run's ``optimizer.state_dict()``, a single run's: group g of
+    ``sizes[g]`` parameters per seed holds every seed's, seed-major (seed k's ``k P_g .. (k + 1) P_g
+    - 1`` within the group), and a single run numbers its parameters ``0 ..`` group after group."""
+    state, groups, single_first, batched_first = {}, [], 0, 0
+    for group, size in zip(batched["param_groups"], sizes, strict=True):
+        for index in range(size):
+            own = batched_first + seed * size + index
+            if own in batched["state"]:
+                state[single_first + index] = copy.deepcopy(batched["state"][own])
+        groups.append({**group, "params": list(range(single_first, single_first + size))})
+        single_first, batched_first = single_first + size, batched_first + seeds * size
+    return {"state": state, "param_groups": groups}
 
 
-def merged_optimizer_state(states: list[dict]) -> dict:
+def merged_optimizer_state(states: list[dict], sizes: list[int]) -> dict:
     """Single runs' ``optimizer.state_dict()``s as one batched run's (inverse of :func:`seed_optimizer_state`)."""
-    (group,) = states[0]["param_groups"]
-    per_seed = len(group["params"])
-    merged = {}
-    for seed, single in enumerate(states):
-        for index, value in single["state"].items():
-            merged[seed * per_seed + int(index)] = copy.deepcopy(value)
-    params = list(range(per_seed * len(states)))
-    return {"state": merged, "param_groups": [{**group, "params": params}]}
+    seeds, merged, groups, single_first, batched_first = len(states), {}, [], 0, 0
+    for g, size in enumerate(sizes):
+        for seed, single in enumerate(states):
+            for index in range(size):
+                if single_first + index in single["state"]:
+                    merged[batched_first + seed * size + index] = copy.deepcopy(single["state"][single_first + index])
+        params = list(range(batched_first, batched_first + seeds * size))
+        groups.append({**states[0]["param_groups"][g], "params": params})
+        single_first, batched_first = single_first + size, batched_first + seeds * size
+    return {"state": merged, "param_groups": groups}

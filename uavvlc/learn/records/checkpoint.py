@@ -95,21 +95,6 @@ def load_buffer_state(buffer, state: dict[str, Any]) -> None:
         buffer.extend(data.exclude("index"))  # written in order: the same slots and cursor
 
 
-def checkpoint_run_config(saved: dict[str, Any], path: str | Path):
-    """The checked :class:`RunConfig` a checkpoint was trained under (a CheckpointError names the file)."""
-    from omegaconf.errors import OmegaConfBaseException
-
-    from uavvlc.config import ConfigError
-    from uavvlc.learn.config.compose import to_run_config
-
-    if not isinstance(saved.get("config"), dict):
-        raise CheckpointError(f"{path}: not a uavvlc checkpoint (no run config in it)")
-    try:
-        return to_run_config(saved["config"])
-    except (ConfigError, OmegaConfBaseException, TypeError, ValueError) as err:
-        raise CheckpointError(f"{path}: its config is not a valid run config: {one_line(err)}") from None
-
-
 def one_line(err: BaseException, limit: int = 400) -> str:
     """An exception's message on one line (omegaconf's and torch's span several), cut at ``limit``."""
     text = "; ".join(line.strip() for line in str(err).splitlines() if line.strip())

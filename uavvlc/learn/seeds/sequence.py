@@ -14,7 +14,8 @@ from pathlib import Path
 
 from uavvlc.learn.config import RunConfig
 from uavvlc.learn.records.summary import batch_summary
-from uavvlc.learn.run.experiment import Experiment, SeedRun
+from uavvlc.learn.run.experiment import Experiment
+from uavvlc.learn.run.members import SeedRun
 
 
 class SeedSequence:

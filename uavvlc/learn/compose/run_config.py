@@ -1,13 +1,16 @@
-"""From a composed Hydra config (or a RunConfig, or a checkpoint's dict) to a checked :class:`RunConfig`."""
+"""From a composed Hydra config (or a RunConfig, or a checkpoint's dict) to a checked :class:`RunConfig`:
+the ``algo`` node onto its family's config (``uavvlc.learn.algorithms.ALGO_CONFIGS``), the rest onto
+the run's schema, every key known and every value checked."""
 
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
 from uavvlc.config import ConfigError, ScenarioConfig
-from uavvlc.learn.config.algorithms import ALGO_SCHEMAS
-from uavvlc.learn.config.checks import validate_run
-from uavvlc.learn.config.schema import ALGORITHMS, CONF_DIR, AlgoConfig, LoggerConfig, RunConfig, TrainConfig
+from uavvlc.learn.algorithms import ALGO_CONFIGS
+from uavvlc.learn.compose.options import algorithm_family
+from uavvlc.learn.config import CONF_DIR, AlgoConfig, LoggerConfig, RunConfig, TrainConfig, validate_run
+from uavvlc.learn.records.checkpoint import CheckpointError, one_line
 
 
 def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
@@ -57,49 +60,16 @@ def algo_schema(node: DictConfig) -> type[AlgoConfig]:
     named = algorithm_family(str(name)) if name is not None and (CONF_DIR / "algo" / f"{name}.yaml").is_file() else None
     if family is None:
         family = named or "ddpg"
-    if family not in ALGO_SCHEMAS or (named is not None and family != named):
-        allowed = repr(named) + f" (the family of conf/algo/{name}.yaml)" if named else f"one of {list(ALGO_SCHEMAS)}"
+    if family not in ALGO_CONFIGS or (named is not None and family != named):
+        allowed = repr(named) + f" (the family of conf/algo/{name}.yaml)" if named else f"one of {list(ALGO_CONFIGS)}"
         raise ConfigError(f"invalid run config:\n  algo.family={family!r}: allowed {allowed}")
-    return ALGO_SCHEMAS[family]
-
-
-def algorithm_family(name: str) -> str:
-    """The family of the algorithm ``conf/algo/<name>.yaml``: the schema its defaults list names
-    (``<family>_schema``); "ddpg" for a name that is not there (validate_run names it)."""
-    path = CONF_DIR / "algo" / f"{name}.yaml"
-    defaults = OmegaConf.load(path).get("defaults", []) if path.is_file() else []
-    named = [str(entry).split("/")[-1].split("@")[0] for entry in defaults if "_schema" in str(entry)]
-    return named[0].removesuffix("_schema") if named else "ddpg"
-
-
-def family_algorithms(family: str) -> tuple[str, ...]:
-    """The algorithms of ``conf/algo/`` in ``family`` (the paper's first)."""
-    return tuple(name for name in ALGORITHMS if algorithm_family(name) == family)
+    return ALGO_CONFIGS[family]
 
 
 def _schema(algo: type[AlgoConfig]) -> DictConfig:
     """Every key a run config of an ``algo`` family may have (the dataclasses, values aside)."""
     full = RunConfig(scenario=ScenarioConfig(), algo=algo(), train=TrainConfig(), logger=LoggerConfig())
     return OmegaConf.structured(full)
-
-
-def load_group_option(group: str, name: str, schema: type | None = None):
-    """``conf/<group>/<name>.yaml`` merged onto its dataclass ``schema``, as Hydra composes it.
-
-    For code outside Hydra (the benchmark, tests) that needs the same values; the option's own
-    ``defaults`` list (its schema, overrides of other groups) is left out.
-    """
-    path = CONF_DIR / group / f"{name}.yaml"
-    if not path.is_file():
-        options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-        raise ConfigError(f"{group}={name!r}: allowed one of {options}")
-    if schema is None:  # an algorithm: its family's schema
-        schema = ALGO_SCHEMAS[algorithm_family(name)]
-    node = OmegaConf.load(path)
-    node.pop("defaults", None)
-    if path.read_text().startswith("# @package _global_"):  # the option sets other groups' keys too
-        node = node[group]
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
 def unknown_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> list[str]:
@@ -156,3 +126,15 @@ def _flat(node, prefix: str = "") -> dict:
         else:
             out[f"{prefix}{key}"] = OmegaConf.to_container(value) if OmegaConf.is_list(value) else value
     return out
+
+
+def checkpoint_run_config(saved: dict, path) -> RunConfig:
+    """The checked :class:`RunConfig` a checkpoint was trained under (a CheckpointError names the file)."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    if not isinstance(saved.get("config"), dict):
+        raise CheckpointError(f"{path}: not a uavvlc checkpoint (no run config in it)")
+    try:
+        return to_run_config(saved["config"])
+    except (ConfigError, OmegaConfBaseException, TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: its config is not a valid run config: {one_line(err)}") from None
