@@ -203,7 +203,9 @@ def test_the_loop_adds_lambda_times_the_mean_squared_deterministic_action_to_the
     batch = algorithm.process_batch(data).reshape(-1)  # GAE for ippo
     expected = 0.5 * deterministic_actions_on(algorithm, batch).pow(2).sum(-1).mean()
     totals, original = [], StageOptimizer.step
-    monkeypatch.setattr(StageOptimizer, "step", lambda self, total: totals.append(total.detach()) or original(self, total))
+    monkeypatch.setattr(
+        StageOptimizer, "step", lambda self, total: totals.append(total.detach()) or original(self, total)
+    )
     updater = Updater.of(algorithm, "cpu")
     out = updater.update(batch.clone())
     policy_stage = [stage for stage in updater.stages if stage.policy_terms][-1]

@@ -126,3 +126,25 @@ def test_a_batch_starts_each_seed_where_its_single_run_starts(tmp_path):
         state = seed_loss_state(batch.algorithm.loss.state_dict(), batch.algorithm.loss_template, 2, k)
         for key, value in single.algorithm.loss.state_dict().items():
             assert torch.equal(state[key], value), key
+
+
+@pytest.mark.parametrize(
+    "algo",
+    [["algo=masac"], ["algo=mappo", "algo.rollout_frames=2", "algo.minibatch_size=40", "algo.epochs=2"]],
+    ids=["masac", "mappo"],
+)
+def test_sac_and_ppo_batch_their_seeds_each_as_its_single_run(tmp_path, algo):
+    """The SAC and PPO families batch their seeds (one process, networks stacked): every seed's
+    rows follow its single run's (the same counts; the numbers to the float rounding of the env's
+    batched reductions, which a few updates carry on)."""
+    short = ["train.total_decisions=160", "train.eval_every_decisions=80"]  # 4 frames
+    summary = train(compose_run(*algo, "seed=3", "train.seeds=2", *short), tmp_path / "batch")
+    assert not (tmp_path / "batch" / "seed3" / "error.txt").exists() and summary["seeds"] == [3, 4]
+    for seed in SEEDS:
+        single = train(compose_run(*algo, f"seed={seed}", *short), tmp_path / f"single{seed}")
+        ours, theirs = rows(tmp_path / "batch" / f"seed{seed}"), rows(tmp_path / f"single{seed}")
+        assert [r[:3] for r in ours] == [r[:3] for r in theirs]  # frame, decisions, updates
+        for mine, own in zip(ours, theirs, strict=True):
+            assert [float(x) for x in mine if x] == pytest.approx([float(x) for x in own if x], rel=1e-3, abs=1e-4)
+        got = summary["runs"][SEEDS.index(seed)]["final_eval"]
+        assert got == pytest.approx(single["final_eval"], rel=1e-3, abs=1e-4)

@@ -69,7 +69,22 @@ class UpdateStage:
 
 
 class Algorithm(ABC):
-    """One algorithm family's answers to what the loops ask; see the module docstring."""
+    """One algorithm family's answers to what the loops ask; see the module docstring.
+
+    Beside the methods below, the loops read only these attributes (set here, before the hooks run):
+    """
+
+    run: RunConfig  #: the run's checked config
+    env: object  #: the env the agents act in (``uavvlc.learn.designs.env.make_env``)
+    algo: object  #: ``run.algo``: the family's config, its capabilities
+    hp: object  #: ``run.train``
+    split: object  #: which part of the action the agents choose [D15]
+    seeds: int  #: the seeds trained as one batch (1: a single run)
+    seed_values: list[int]  #: their values
+    actor: TensorDictModuleBase  #: the trained policy (:meth:`make_actor`'s), the seeds stacked
+    loss: LossModule  #: :meth:`make_loss`'s over :attr:`actor`; its ``in_keys``: what a replay keeps
+    streams: BlockGenerator  #: each seed's CPU random stream (one seed: torch's global generator)
+    device_streams: BlockGenerator | None  #: each seed's stream on the env's device (None: the global one)
 
     #: the checkpoint entries of the family's own (the loops add theirs), all needed by a resume
     checkpoint_keys: tuple[str, ...] = ("loss",)

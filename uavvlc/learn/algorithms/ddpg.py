@@ -14,12 +14,11 @@ from dataclasses import dataclass
 
 from omegaconf import MISSING
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
 from uavvlc.learn.algorithms.ddpg_loss import MultiAgentDDPGLoss
-from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
+from uavvlc.learn.algorithms.exploration import GaussianExploration, make_exploration
 from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
 from uavvlc.learn.config import AlgoConfig, RunConfig
 from uavvlc.learn.config.rules import replay_rules
@@ -134,7 +133,7 @@ def ddpg_stages(loss: MultiAgentDDPGLoss, algo: DdpgConfig, hp, demonstrations=N
     ]
 
 
-class DdpgFamily(Algorithm):
+class DdpgFamily(GaussianExploration, Algorithm):
     """The paper's five algorithms; see the module docstring."""
 
     checkpoint_keys = ("loss", "noise")
@@ -176,21 +175,11 @@ class DdpgFamily(Algorithm):
     def target_update(self) -> SoftTargetUpdate:
         return SoftTargetUpdate(self.loss, tau=self.hp.tau)
 
-    def collection_policy(self):
-        return TensorDictSequential(self.actor, self.noise)
-
     def demonstrations_collected(self, data: TensorDictBase) -> None:
         """The demonstrations' clean actions (and observations) for the behaviour-cloning term."""
         if self.demonstrations is not None:
             keys = self.loss.tensor_keys
             self.demonstrations.extend(data.select(keys.observation, keys.demonstration_action).reshape(-1))
-
-    def frame_done(self, frame: int) -> None:
-        """The exploration's sigma, annealed linearly over ``anneal_frames`` frames."""
-        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
-
-    def frame_metrics(self) -> dict[str, float]:
-        return {"exploration_sigma": float(self.noise.sigma)}
 
     def summarize(self, terms: TensorDictBase) -> list[dict[str, float]]:
         """Per seed (every entry seed-major on dim 0). A single run's ddpg holds its joint critic's

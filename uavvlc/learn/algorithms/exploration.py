@@ -11,6 +11,7 @@ the library's module itself (tested: the same actions from the same states).
 from __future__ import annotations
 
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import AdditiveGaussianModule
 
@@ -59,3 +60,18 @@ def annealed_sigma(hp: TrainConfig, frame: int, anneal_frames: int) -> float:
     ``train.exploration_sigma_end``, linearly over ``anneal_frames`` frames, then held."""
     done = min(1.0, frame / anneal_frames)
     return hp.exploration_sigma_init + (hp.exploration_sigma_end - hp.exploration_sigma_init) * done
+
+
+class GaussianExploration:
+    """What a family that explores with TorchRL's Gaussian noise (its ``noise``, from
+    :func:`make_exploration`) answers the loop: it collects with its actor plus the noise, anneals the
+    noise's sigma every frame (:func:`annealed_sigma`) and logs it."""
+
+    def collection_policy(self):
+        return TensorDictSequential(self.actor, self.noise)
+
+    def frame_done(self, frame: int) -> None:
+        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
+
+    def frame_metrics(self) -> dict[str, float]:
+        return {"exploration_sigma": float(self.noise.sigma)}

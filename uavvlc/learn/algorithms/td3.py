@@ -16,11 +16,10 @@ from dataclasses import dataclass
 
 from omegaconf import MISSING
 from tensordict import TensorDict
-from tensordict.nn import TensorDictSequential
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
-from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
+from uavvlc.learn.algorithms.exploration import GaussianExploration, make_exploration
 from uavvlc.learn.config import AlgoConfig, RunConfig
 from uavvlc.learn.config.rules import not_done_by, replay_rules
 from uavvlc.learn.networks.ddpg import ACTION, STATE_ACTION_VALUE, make_actor, make_q_value
@@ -54,7 +53,7 @@ class Td3Config(AlgoConfig):
         return Td3Family
 
 
-class Td3Family(Algorithm):
+class Td3Family(GaussianExploration, Algorithm):
     """matd3 and itd3; see the module docstring."""
 
     checkpoint_keys = ("loss", "noise")
@@ -115,15 +114,6 @@ class Td3Family(Algorithm):
 
     def target_update(self) -> SoftUpdate:
         return SoftUpdate(self.loss, tau=self.hp.tau)
-
-    def collection_policy(self):
-        return TensorDictSequential(self.actor, self.noise)
-
-    def frame_done(self, frame: int) -> None:
-        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
-
-    def frame_metrics(self) -> dict[str, float]:
-        return {"exploration_sigma": float(self.noise.sigma)}
 
     def state_dict(self) -> dict:
         return {"loss": self.loss.state_dict(), "noise": self.noise.state_dict()}

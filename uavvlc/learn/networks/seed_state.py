@@ -6,8 +6,8 @@ A batched run's networks stack ``S`` seeds' weights seed-major on dim 0 (``[S G,
 ``k P .. (k + 1) P - 1``). So seed k's loss and optimizer states are slices of the batched ones,
 shaped exactly as a single run of that seed has them: :func:`seed_loss_state` and
 :func:`seed_optimizer_state` cut them out (a seed's checkpoint is a single run's, resumable as
-one), :func:`load_seed_loss_states` and :func:`merged_optimizer_state` put single runs' states
-together (a batched run's initial weights are those the seeds' single runs draw).
+one), and :func:`load_seed_loss_states` puts single runs' weights together (a batched run's
+initial weights are those the seeds' single runs draw).
 """
 
 from __future__ import annotations
@@ -68,17 +68,3 @@ def seed_optimizer_state(batched: dict, sizes: list[int], seeds: int, seed: int)
         groups.append({**group, "params": list(range(single_first, single_first + size))})
         single_first, batched_first = single_first + size, batched_first + seeds * size
     return {"state": state, "param_groups": groups}
-
-
-def merged_optimizer_state(states: list[dict], sizes: list[int]) -> dict:
-    """Single runs' ``optimizer.state_dict()``s as one batched run's (inverse of :func:`seed_optimizer_state`)."""
-    seeds, merged, groups, single_first, batched_first = len(states), {}, [], 0, 0
-    for g, size in enumerate(sizes):
-        for seed, single in enumerate(states):
-            for index in range(size):
-                if single_first + index in single["state"]:
-                    merged[batched_first + seed * size + index] = copy.deepcopy(single["state"][single_first + index])
-        params = list(range(batched_first, batched_first + seeds * size))
-        groups.append({**states[0]["param_groups"][g], "params": params})
-        single_first, batched_first = single_first + size, batched_first + seeds * size
-    return {"state": merged, "param_groups": groups}

@@ -17,7 +17,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from uavvlc.learn.algorithms import Algorithm, UpdateStage, check_finite
 from uavvlc.learn.networks.ddpg import ACTION
 from uavvlc.learn.networks.seed_parameters import SeedParameters
-from uavvlc.learn.networks.seed_state import merged_optimizer_state, seed_optimizer_state
+from uavvlc.learn.networks.seed_state import seed_optimizer_state
 from uavvlc.learn.networks.stacked import seed_means
 
 
@@ -58,10 +58,6 @@ class StageOptimizer:
 
     def load_state_dict(self, state: dict) -> None:
         self.optimizer.load_state_dict(state)
-
-    def load_seed_states(self, states: list[dict]) -> None:
-        """Every seed's state from its single run's (a batched run started from single runs' states)."""
-        self.optimizer.load_state_dict(merged_optimizer_state(states, self.sizes))
 
 
 def mean_action_norm(actor, batch: TensorDictBase, seeds: int) -> torch.Tensor:
