@@ -1,4 +1,8 @@
-"""Small helpers shared by the tests: build an env, start it from an exact state, step it."""
+"""Small helpers shared by the tests: build an env, start it from an exact state (one link, one UAV
+above one user), step it, roll it out; the paper's family's updates; the seeds and the files that
+several test files read."""
+
+from pathlib import Path
 
 import torch
 from tensordict import TensorDict
@@ -6,6 +10,12 @@ from tensordict import TensorDict
 from uavvlc.config import ScenarioConfig
 from uavvlc.env import UavVlcEnv
 from uavvlc.learn.designs.agent_done import AgentDone
+
+F64 = {"dtype": "float64"}  # a float64 scenario: make_env(..., **F64)
+EVAL_SEED = 10_000  # held-out scenarios, as training evaluates
+SEEDS = (11, 12, 13)  # the per-seed stream checks' seeds (env/test_streams.py, learn/algorithms/test_exploration.py)
+# the scalar reference as a file (the benchmark's --reference)
+REFERENCE = str(Path(__file__).with_name("reference.py"))
 
 
 def make_env(batch_size: int = 4, seed: int = 0, **scenario) -> UavVlcEnv:
@@ -64,3 +74,36 @@ def ddpg_updater(loss, hp, demonstrations=None):
     from uavvlc.learn.run.update import Updater
 
     return Updater(ddpg_stages(loss, loss.algo, hp, demonstrations), SoftTargetUpdate(loss, hp.tau), seeds=loss.seeds)
+
+
+def one_link(altitude=20.0, offset=0.0, **scenario):
+    """One UAV right above (or ``offset`` m beside) one user at the disk's centre."""
+    env = make_env(1, num_uavs=1, num_users=1, user_mobility="static", **F64, **scenario)
+    td = start_from(
+        env,
+        uav_position=torch.tensor([[[25.0 + offset, 25.0, altitude]]]),
+        user_position=torch.tensor([[[25.0, 25.0, 0.0]]]),
+    )
+    return env, td
+
+
+def one_uav_one_user(**scenario):
+    """One UAV at 10 m (moving) and one static user 10 m east of it (the designs' checks by hand)."""
+    env = make_env(1, num_uavs=1, num_users=1, user_mobility="static", max_users_per_uav=1, **scenario)
+    td = start_from(
+        env,
+        uav_position=torch.tensor([[[25.0, 25.0, 10.0]]]),
+        uav_velocity=torch.tensor([[[1.0, 0.0, -0.5]]]),
+        user_position=torch.tensor([[[35.0, 25.0, 0.0]]]),
+    )
+    return env, td
+
+
+def random_rollout(env, steps, generator_seed=0):
+    torch.manual_seed(generator_seed)
+    return env.rollout(steps, break_when_any_done=False)
+
+
+def env_factory(seed):
+    """A small env, built by a ``ParallelEnv``'s worker processes: here, so that they can import it."""
+    return UavVlcEnv(ScenarioConfig(decisions_per_frame=5, frames_per_episode=2), batch_size=2, seed=seed)

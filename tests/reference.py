@@ -2,7 +2,7 @@
 
 Written from ``../shared/SPEC.md`` and ``docs/model.md`` only, independently of ``uavvlc.env``:
 plain Python floats and explicit loops over UAVs, users and slots (``math`` only, no torch,
-no numpy). The differential test (``tests/test_differential.py``) checks that the batched
+no numpy). The differential tests (``tests/env/test_dynamics.py``) check that the batched
 environment agrees with it.
 
 Entry point: :func:`reference_step`. Helpers: :func:`channel_gain`, :func:`observation`,

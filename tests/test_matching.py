@@ -1,4 +1,6 @@
-"""The heuristic's association: a maximum-cardinality matching, ties by the largest total weight."""
+"""Matchings of users to UAVs with a per-UAV cap (``uavvlc/matching.py``, the heuristic's tools): the
+maximum matching is maximum-cardinality, ties by the largest total weight, batched; the greedy
+one respects the capacity and the eligibility and is maximal."""
 
 import itertools
 
@@ -61,3 +63,15 @@ def test_max_matching_beats_greedy_where_greedy_blocks_and_is_batched():
     batched = max_matching(weights, eligibles, 3)
     for b in range(8):
         assert torch.equal(batched[b], max_matching(weights[b], eligibles[b], 3))
+
+
+def test_greedy_match_respects_capacity_eligibility_and_is_maximal():
+    generator = torch.Generator().manual_seed(0)
+    score = torch.rand(64, 4, 11, generator=generator)
+    eligible = torch.rand(64, 4, 11, generator=generator) < 0.5
+    matched = greedy_match(score, eligible, capacity=2)
+    assert (matched.sum(-1) <= 2).all() and (matched.sum(-2) <= 1).all()
+    assert not (matched & ~eligible).any()
+    unmatched = ~matched.any(-2, keepdim=True)
+    room = matched.sum(-1, keepdim=True) < 2
+    assert not (eligible & unmatched & room).any()  # no user left that a UAV with room could take

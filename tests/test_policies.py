@@ -1,26 +1,18 @@
-"""Reference policies (SPEC 10) and the evaluation CLI: the heuristic beats random, obeys the
-system's rules, is deterministic, flies both motion models; the CLI evaluates like training."""
-
-import json
-import sys
+"""The reference policies (``uavvlc/policies.py``, SPEC 10, [D17]): the heuristic beats random,
+obeys the system's rules (the J_K cap, the field of view, a binding minimum rate, any minimum rate
+the config accepts), is deterministic, flies both motion models to its user without overshoot;
+random is uniform and owns its generator; the ceiling's commands and allocation by hand, it climbs
+and holds over the centre with nobody in outage."""
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
-from helpers import make_env, start_from
-from uavvlc import evaluate as evaluate_cli
+from helpers import EVAL_SEED, make_env, start_from
 from uavvlc.config import ConfigError
 from uavvlc.env.allocation import associate
 from uavvlc.env.channel import channel_gain
-from uavvlc.learn.config import CONF_DIR
-from uavvlc.learn.evaluation.episodes import evaluate, make_policy
-from uavvlc.learn.records.metrics import ENV_METRICS
-from uavvlc.matching import greedy_match
-from uavvlc.policies import HeuristicPolicy, RandomPolicy
-from uavvlc.train import train
-
-EVAL_SEED = 10_000  # held-out scenarios, as training evaluates
+from uavvlc.learn.evaluation.episodes import evaluate
+from uavvlc.policies import CeilingPolicy, HeuristicPolicy, RandomPolicy, make_policy
 
 
 def compare(policy_factories, envs=8, frames=2, seed=EVAL_SEED, **scenario):
@@ -74,18 +66,6 @@ def test_heuristic_actions_shape_range_cap_and_field_of_view(motion, comp):
     room = association.sum(-1, keepdim=True) < cfg.max_users_per_uav
     reachable = ((gain > 0) & room).any(-2)
     assert association.any(-2)[reachable].all()
-
-
-def test_greedy_match_respects_capacity_eligibility_and_is_maximal():
-    generator = torch.Generator().manual_seed(0)
-    score = torch.rand(64, 4, 11, generator=generator)
-    eligible = torch.rand(64, 4, 11, generator=generator) < 0.5
-    matched = greedy_match(score, eligible, capacity=2)
-    assert (matched.sum(-1) <= 2).all() and (matched.sum(-2) <= 1).all()
-    assert not (matched & ~eligible).any()
-    unmatched = ~matched.any(-2, keepdim=True)
-    room = matched.sum(-1, keepdim=True) < 2
-    assert not (eligible & unmatched & room).any()  # no user left that a UAV with room could take
 
 
 def test_heuristic_meets_a_binding_minimum_rate_on_every_served_user():
@@ -166,98 +146,55 @@ def test_random_policy_is_uniform_seeded_and_owns_its_generator():
     assert first.mean().abs() < 0.05
 
 
-def test_make_policy_parses_the_three_forms_and_names_them_on_error(tmp_path):
-    env = make_env(2)
-    assert isinstance(make_policy("random", env), RandomPolicy)
-    assert isinstance(make_policy("heuristic", env), HeuristicPolicy)
-    for bad in ("greedy", "checkpoint:", "Heuristic"):
-        with pytest.raises(ConfigError, match="allowed random, heuristic, ceiling, checkpoint:PATH"):
-            make_policy(bad, env)
-    with pytest.raises(ConfigError, match="no such checkpoint file"):
-        make_policy(f"checkpoint:{tmp_path / 'missing.pt'}", env)
+@pytest.mark.parametrize("rate", [2e9, 1e12, 1e300])
+def test_the_heuristic_meets_any_minimum_rate_the_config_accepts(rate):
+    from uavvlc.config import ScenarioConfig
+    from uavvlc.learn.evaluation.episodes import evaluate
+    from uavvlc.policies import CeilingPolicy, HeuristicPolicy
+
+    ScenarioConfig(min_user_rate=rate).validate()  # accepted
+    env = make_env(2, min_user_rate=rate, frames_per_episode=2, decisions_per_frame=5)
+    assert torch.isfinite(HeuristicPolicy(env).action(env.reset())).all()
+    for policy in (HeuristicPolicy(env), CeilingPolicy(env)):
+        metrics = evaluate(policy, env, 0)
+        assert metrics["outage"] == 1.0  # nobody can get such a rate: everyone in outage, no NaN
 
 
-# --- the CLI -----------------------------------------------------------------------------------
+def test_ceiling_commands_and_allocation_by_hand():
+    env = make_env(2, num_uavs=2, num_users=3, user_mobility="static")
+    uav = torch.tensor([[[10.0, 40.0, 30.0], [25.0, 25.0, 100.0]], [[70.0, 25.0, 5.0], [0.0, 0.0, 50.0]]])
+    velocity = torch.tensor([[[1.0, -2.0, 0.0], [0.0, 0.0, 0.0]], [[-5.0, 0.0, 3.0], [2.0, 2.0, 0.0]]])
+    td = start_from(env, uav_position=uav, uav_velocity=velocity)
+    action = CeilingPolicy(env).action(td)
+    # horizontal clip(0.2 (c - q) - 0.8 v, -1, 1), c = (25, 25); vertical +1
+    expected_motion = torch.tensor(
+        [
+            [[min(1.0, 0.2 * 15 - 0.8), max(-1.0, 0.2 * -15 + 1.6), 1.0], [0.0, 0.0, 1.0]],
+            [[max(-1.0, 0.2 * -45 + 4.0), 0.0, 1.0], [min(1.0, 5 - 1.6), min(1.0, 5 - 1.6), 1.0]],
+        ]
+    )
+    torch.testing.assert_close(action[..., :3], expected_motion)
+    assert expected_motion[0, 0, 0] == pytest.approx(1.0) and expected_motion[1, 0, 0] == pytest.approx(-1.0)
+    # the allocation is the heuristic's for the same state
+    torch.testing.assert_close(action[..., 3:], HeuristicPolicy(env).action(td)[..., 3:])
 
 
-def compose_evaluate(*overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        return compose(config_name="evaluate", overrides=list(overrides))
+def test_ceiling_climbs_and_holds_over_the_centre_with_nobody_in_outage():
+    env = make_env(2, num_uavs=2, num_users=3, decisions_per_frame=1, frames_per_episode=150)
+    td = env.reset()
+    policy = CeilingPolicy(env)
+    with torch.no_grad():
+        for _ in range(env.max_steps):
+            td = env.step(policy(td))["next"]
+    position = td["state", "uav_position"]
+    assert torch.allclose(position[..., 2], torch.full_like(position[..., 2], env.cfg.altitude_max))
+    horizontal = (position[..., :2] - torch.tensor([25.0, 25.0])).norm(dim=-1)
+    assert horizontal.max() < 2.0  # 15 s of a PD pull (and 12 s of climb at most) from anywhere
+    assert td["info", "outage_fraction"].max() == 0.0
 
 
-@pytest.mark.parametrize("policy", ["heuristic", "ceiling", "random"])
-def test_cli_evaluates_reference_policies_like_training(tmp_path, policy):
-    overrides = [f"policy={policy}", "envs=3", "scenario.frames_per_episode=2", "scenario.decisions_per_frame=5"]
-    result = evaluate_cli.run_evaluation(compose_evaluate(*overrides), tmp_path, overrides)
-    saved = json.loads((tmp_path / "evaluation.json").read_text())
-    assert saved == json.loads(json.dumps(result))
-    for name in ENV_METRICS:  # episode and steady-state means with their spread over the scenarios
-        assert {name, f"{name}_sd", f"steady_{name}", f"steady_{name}_sd"} <= set(saved["metrics"])
-    assert saved["metrics"]["scenarios"] == 3 and saved["frames"] == 2 and saved["decisions_per_scenario"] == 10
-    assert saved["policy"] == policy and saved["scenario_source"] == "config"
-    env = make_env(3, decisions_per_frame=5, frames_per_episode=2)
-    assert saved["metrics"] == evaluate(make_policy(policy, env, seed=EVAL_SEED), env, EVAL_SEED)
-
-
-def test_cli_main_prints_a_table_and_writes_evaluation_json(tmp_path, monkeypatch, capsys):
-    argv = [
-        "uavvlc.evaluate",
-        "policy=heuristic",
-        "envs=2",
-        "scenario.frames_per_episode=1",
-        f"hydra.run.dir={tmp_path}",
-    ]
-    monkeypatch.setattr(sys, "argv", argv)
-    evaluate_cli.main()
-    printed = capsys.readouterr().out
-    assert "| reward |" in printed and "| outage |" in printed
-    assert json.loads((tmp_path / "evaluation.json").read_text())["envs"] == 2
-
-
-def test_cli_rejects_an_unknown_policy(tmp_path):
-    with pytest.raises(ConfigError, match="allowed random, heuristic, ceiling, checkpoint:PATH"):
-        evaluate_cli.run_evaluation(compose_evaluate("policy=greedy"), tmp_path)
-
-
-def test_cli_evaluates_a_checkpoint_as_training_did_in_the_checkpoints_scenario(tmp_path):
-    trained = [
-        "train.total_decisions=80",
-        "train.num_envs=4",
-        "train.init_random_decisions=40",
-        "train.updates_per_decision=0.1",
-        "train.batch_size=16",
-        "train.buffer_size=200",
-        "train.actor_hidden=[16]",
-        "train.local_critic_hidden=[16]",
-        "train.global_critic_hidden=[16]",
-        "train.eval_envs=2",
-        "train.final_eval_envs=2",
-        "scenario.num_uavs=2",
-        "scenario.num_users=4",
-        "scenario.decisions_per_frame=5",
-        "scenario.frames_per_episode=2",
-        "scenario.alpha=0.6",
-        "progress=false",
-    ]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        summary = train(compose(config_name="config", overrides=trained), tmp_path / "run")
-    spec = f"policy=checkpoint:{summary['checkpoint']}"
-    same = [spec, "envs=2", f"seed={EVAL_SEED}"]
-    result = evaluate_cli.run_evaluation(compose_evaluate(*same), tmp_path / "eval", same)
-    assert result["scenario_source"] == "checkpoint"
-    assert (result["scenario"]["num_uavs"], result["scenario"]["alpha"]) == (2, 0.6)
-    assert result["metrics"] == pytest.approx(summary["final_eval"], rel=1e-6)
-    # the references of the training summary are the CLI's reference policies
-    rand = ["policy=random", "envs=2", "scenario.num_uavs=2", "scenario.num_users=4"]
-    rand += ["scenario.decisions_per_frame=5", "scenario.frames_per_episode=2", "scenario.alpha=0.6"]
-    for name in ("random", "heuristic"):
-        args = [f"policy={name}", *rand[1:]]
-        reference = evaluate_cli.run_evaluation(compose_evaluate(*args), tmp_path / name, args)
-        assert reference["metrics"] == pytest.approx(summary[f"{name}_policy_eval"], rel=1e-6)
-    # overrides apply on top of the checkpoint's scenario; F and M must match its networks
-    changed = [*same, "scenario.alpha=1.0"]
-    result = evaluate_cli.run_evaluation(compose_evaluate(*changed), tmp_path / "eval2", changed)
-    assert (result["scenario"]["num_uavs"], result["scenario"]["alpha"]) == (2, 1.0)
-    wrong = [*same, "scenario.num_uavs=3"]
-    with pytest.raises(ConfigError, match="trained for num_uavs=2, num_users=4"):
-        evaluate_cli.run_evaluation(compose_evaluate(*wrong), tmp_path / "eval3", wrong)
+def test_make_policy_knows_the_ceiling():
+    env = make_env(1)
+    assert isinstance(make_policy("ceiling", env), CeilingPolicy)
+    with pytest.raises(ConfigError, match="ceiling"):
+        make_policy("nope", env)

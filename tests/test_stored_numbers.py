@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from test_train import compose_run, rows
+from runs import compose_run, rows
 from uavvlc.train import train
 
 STORED = json.loads((Path(__file__).parent / "data" / "single_runs_a580c9f.json").read_text())

@@ -1,155 +1,29 @@
-"""The trainer end to end: every algorithm and system baseline, determinism, resume, config errors."""
+"""``python -m uavvlc.train`` (``uavvlc/train.py``) and the configs it composes (``conf/``): the paper's
+preset, run folders that carry the seed and do not collide, the paper's experiments as Hydra
+sweeps (each composes into its intended jobs; the joblib launcher runs them, a failing job does
+not stop the others); a ``resume=`` it cannot use (a missing path, a folder, a cut or hand-made
+checkpoint) is named in one line with nothing written; an unexpected failure leaves its
+traceback in ``error.txt`` and a summary."""
 
+import itertools
 import json
+import os
+import re
+import subprocess
+import sys
 
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from hydra.errors import ConfigCompositionException
+from hydra.core.override_parser.overrides_parser import OverridesParser
 
-from helpers import poison_critic_loss
-from uavvlc.config import ConfigError
+from runs import QUICK, compose_run, compose_run_16, run_cli, wider
+from uavvlc.learn.compose import register_configs
+from uavvlc.learn.config import CONF_DIR
 from uavvlc.learn.records import checkpoint
-from uavvlc.train import CONF_DIR, train
+from uavvlc.train import train
 
-# a few hundred decisions: 4 scenarios x 10 decisions per frame x 8 frames
-TINY = [
-    "train.total_decisions=320",
-    "train.num_envs=4",
-    "train.init_random_decisions=80",
-    "train.updates_per_decision=0.1",
-    "train.batch_size=32",
-    "train.buffer_size=1000",
-    "train.actor_hidden=[32]",
-    "train.local_critic_hidden=[32]",
-    "train.global_critic_hidden=[32]",
-    "train.eval_every_decisions=160",
-    "train.eval_envs=2",
-    "train.final_eval_envs=2",
-    "train.checkpoint_every_decisions=160",
-    "scenario.frames_per_episode=5",
-    "progress=false",
-]
-TIMING = ("decisions_per_s", "updates_per_s")
-
-
-def compose_run(*overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        return compose(config_name="config", overrides=[*TINY, *overrides])
-
-
-def rows(folder):
-    lines = (folder / "metrics.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    keep = [i for i, name in enumerate(header) if name not in TIMING]
-    return [[line.split(",")[i] for i in keep] for line in lines[1:]]
-
-
-@pytest.mark.parametrize(
-    "overrides",
-    [
-        ["algo=modified", "scenario.comp=false"],
-        ["algo=modified", "scenario.motion=constant_velocity"],
-        ["algo=modified", "algo.twin_local_critic=true"],
-    ],
-    ids=["no_comp", "constant_velocity", "twin_local_critic"],
-)
-def test_every_baseline_runs_end_to_end(tmp_path, overrides):
-    """The system baselines end to end (each algorithm's own run: tests/test_stored_numbers.py)."""
-    summary = train(compose_run(*overrides), tmp_path)
-    assert summary["frames"] == 8 and summary["decisions"] == 320
-    assert summary["updates"] == 28  # 0.1 per decision from the frame that completes the 80 random ones: 7 x 4
-    table = rows(tmp_path)
-    assert len(table) == 8
-    saved = json.loads((tmp_path / "summary.json").read_text())
-    assert saved["final_eval"]["reward"] == pytest.approx(summary["final_eval"]["reward"])
-    assert (tmp_path / "checkpoints" / "final.pt").is_file()
-    header = (tmp_path / "metrics.csv").read_text().splitlines()[0]
-    for column in (
-        "train/reward",
-        "train/total_rate_mbps",
-        "train/total_power_w",
-        "train/loss_local_critic",
-        "eval/reward",
-    ):
-        assert column in header
-    if "algo=modified" in overrides:
-        assert "train/loss_global_critic" in header
-
-
-def test_seeded_run_repeats_exactly(tmp_path):
-    train(compose_run("seed=3"), tmp_path / "a")
-    train(compose_run("seed=3"), tmp_path / "b")
-    train(compose_run("seed=4"), tmp_path / "c")
-    assert rows(tmp_path / "a") == rows(tmp_path / "b")
-    assert rows(tmp_path / "a") != rows(tmp_path / "c")
-
-
-# the designs with state of their own: n-step windows pending, demonstrations in a replay of their own
-RESUMED_DESIGNS = {
-    "paper": [],
-    "designs": [
-        "train.n_step=3",
-        "design.demonstrations=40",
-        "design.bc_weight=1.0",
-        "design.waypoint=users",
-        "design.relative_features=true",
-        "control.allocation=heuristic",
-    ],
-}
-
-
-@pytest.mark.parametrize("design", list(RESUMED_DESIGNS))
-def test_resume_equals_uninterrupted(tmp_path, design):
-    extra = RESUMED_DESIGNS[design]
-    full = train(compose_run(*extra), tmp_path / "full")
-    train(compose_run(*extra), tmp_path / "part", stop_after_frames=4)
-    last = tmp_path / "part" / "checkpoints" / "last.pt"
-    assert checkpoint.load(last)["progress"]["frame"] == 4
-    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
-    assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
-    assert resumed["final_eval"] == full["final_eval"]
-    loaded = [checkpoint.load(tmp_path / d / "checkpoints" / "final.pt")["loss"] for d in ("full", "resumed")]
-    for key in loaded[0].keys():
-        assert torch.equal(loaded[0][key], loaded[1][key]), key
-
-
-def test_resume_from_missing_file_is_a_clear_error(tmp_path):
-    with pytest.raises(checkpoint.CheckpointError, match="resume: .*nope.pt: no such checkpoint file"):
-        train(compose_run(f"resume={tmp_path / 'nope.pt'}"), tmp_path)
-
-
-def test_unknown_algo_fails_at_composition():
-    with pytest.raises(ConfigCompositionException, match="algo"):
-        compose_run("algo=ppo")
-
-
-def test_misspelt_key_fails_at_composition():
-    with pytest.raises(ConfigCompositionException, match="lr_actr"):
-        compose_run("train.lr_actr=0.1")
-
-
-@pytest.mark.parametrize(
-    "override,key",
-    [
-        ("train.lr_actor=-0.001", "train.lr_actor"),
-        ("train.lr_critic=0", "train.lr_critic"),
-        ("train.batch_size=2000", "train.batch_size"),
-        ("algo.name=ppo", "algo.name"),
-        ("scenario.alpha=3", "scenario.alpha"),
-    ],
-)
-def test_bad_values_fail_before_any_work(tmp_path, override, key):
-    with pytest.raises(ConfigError, match=rf"{key}=.*allowed"):
-        train(compose_run(override), tmp_path / "run")
-    assert not (tmp_path / "run").exists()  # nothing half-written
-
-
-def test_wandb_logger_works_offline(tmp_path, monkeypatch):
-    monkeypatch.setenv("WANDB_SILENT", "true")
-    train(compose_run("logger=wandb", "train.total_decisions=80", "train.init_random_decisions=40"), tmp_path)
-    runs = list((tmp_path / "wandb").glob("offline-run-*"))
-    assert len(runs) == 1 and any(runs[0].glob("*.wandb"))
+register_configs()  # the structured configs the conf/ files name (as the entry points do)
 
 
 def test_paper_preset_composes_to_spec_8():
@@ -163,62 +37,214 @@ def test_paper_preset_composes_to_spec_8():
     assert (cfg.scenario.decisions_per_frame, cfg.scenario.frames_per_episode) == (100, 500)
 
 
-def test_nan_loss_stops_naming_it_with_last_good_checkpoint(tmp_path, monkeypatch):
-    poison_critic_loss(monkeypatch)
-    with pytest.raises(RuntimeError, match="loss_local_critic is nan"):
-        train(compose_run(), tmp_path)
-    saved = checkpoint.load(tmp_path / "checkpoints" / "last_good.pt")
-    assert saved["progress"]["updates"] == 5
-    assert all(torch.isfinite(v).all() for v in saved["loss"].values() if v.is_floating_point())
+def test_run_folders_carry_the_seed_and_do_not_collide():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        first = compose(config_name="config", overrides=["seed=3"], return_hydra_config=True).hydra.run.dir
+        second = compose(config_name="config", overrides=["seed=3"], return_hydra_config=True).hydra.run.dir
+    assert first.endswith("_modified_seed3") and first != second
 
 
-def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
-    import signal
-
-    import uavvlc.learn.run.experiment as trainer
-
-    original = trainer.env_metrics
-    frames = {"n": 0}
-
-    def metrics_then_signal(data, prefix=""):
-        if prefix == "train/":
-            frames["n"] += 1
-            if frames["n"] == 3:
-                signal.raise_signal(signal.SIGTERM)
-        return original(data, prefix)
-
-    monkeypatch.setattr(trainer, "env_metrics", metrics_then_signal)
-    summary = train(compose_run(), tmp_path)
-    assert summary["frames"] == 3
-    assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["progress"]["frame"] == 3
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
+def jobs_of(experiment, *overrides):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(
+            config_name="config", overrides=[f"+experiment={experiment}", *overrides], return_hydra_config=True
+        )
+    params = [f"{key}={value}" for key, value in cfg.hydra.sweeper.params.items()]
+    # the basic sweeper's jobs: sweeper.params, then the command line (which wins for a key), and
+    # the cartesian product of every key's values
+    swept = {}
+    for override in OverridesParser.create().parse_overrides([*params, *overrides]):
+        if override.is_sweep_override():
+            swept[override.get_key_element()] = list(override.sweep_string_iterator())
+        else:
+            swept[override.get_key_element()] = [override.get_value_element_as_str()]
+    keys, values = list(swept), list(swept.values())
+    return cfg, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
 
 
-def test_episode_means_and_resolved_config_in_run_folder(tmp_path):
-    train(compose_run(), tmp_path)  # 5-frame episodes, 8 frames: one episode row
-    lines = (tmp_path / "metrics.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    values = [dict(zip(header, line.split(","), strict=True)) for line in lines[1:]]
-    episode_rows = [v for v in values if v["episode/reward"]]
-    assert [v["frame"] for v in episode_rows] == ["5"]
-    expected = sum(float(v["train/reward"]) for v in values[:5]) / 5
-    assert float(episode_rows[0]["episode/reward"]) == pytest.approx(expected)
-    from omegaconf import OmegaConf
-
-    saved = OmegaConf.load(tmp_path / "config.yaml")
-    assert saved.algo.name == "modified" and saved.train.total_decisions == 320
+def seeds_of(cfg, jobs):
+    """The seeds every job trains: no seed is swept, each job trains seed .. seed + train.seeds - 1."""
+    assert not any("seed" in job for job in jobs)
+    return list(range(cfg.seed, cfg.seed + cfg.train.seeds))
 
 
-def test_e7_rollout_puts_the_heuristic_on_the_learned_policys_scenario(tmp_path):
-    from uavvlc.report.figures import figure_trajectories, rollout_trajectories
+@pytest.mark.parametrize("budget,seeds", [("quick", 3), ("paper", 5)])
+def test_alpha_sweep(budget, seeds):
+    cfg, jobs = jobs_of("alpha_sweep", f"budget={budget}")
+    assert len(jobs) == 6  # one job per variant, training all its seeds (train.seeds)
+    assert sorted({float(j["scenario.alpha"]) for j in jobs}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert seeds_of(cfg, jobs) == list(range(seeds))
+    assert cfg.experiment == "alpha_sweep"
+    assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
+    if budget == "paper":  # SPEC 8: the paper's sizes and budget
+        assert cfg.train.total_decisions == 50_000 and list(cfg.train.actor_hidden) == [1024, 512]
+        assert cfg.scenario.decisions_per_frame == 100
+    else:
+        assert cfg.train.total_decisions == 8000 and cfg.train.threads == 1
 
-    train(compose_run("algo=modified"), tmp_path)
-    traj = rollout_trajectories(tmp_path / "checkpoints" / "final.pt", frames=2)
-    steps = 2 * 10  # frames x K
-    assert traj["uav"].shape == traj["heuristic_uav"].shape == (steps + 1, 3, 3)
-    # the same scenario: same start, and the users (whom no policy moves) walk the same tracks
-    assert (traj["uav"][0] == traj["heuristic_uav"][0]).all()
-    assert (traj["user"] == traj["heuristic_user"]).all()
-    assert not (traj["uav"][1:] == traj["heuristic_uav"][1:]).all()  # but two different policies fly
-    paths = figure_trajectories(traj, tmp_path, "e7", "title")
-    assert {p.suffix for p in paths} == {".png", ".pdf"} and all(p.stat().st_size > 1000 for p in paths)
+
+def test_min_rate_sweep_is_log_spaced_past_where_it_binds():
+    cfg, jobs = jobs_of("min_rate_sweep")
+    rates = sorted({float(j["scenario.min_user_rate"]) for j in jobs})
+    assert rates[0] == 100.0 and rates[-1] >= 1e7  # from the default 0.1 kb/s to past a link's rate
+    ratios = {round(b / a, 6) for a, b in zip(rates, rates[1:], strict=False)}
+    assert ratios == {10.0}
+    assert len(jobs) == len(rates) and seeds_of(cfg, jobs) == [0, 1, 2]
+
+
+def test_algorithms():
+    cfg, jobs = jobs_of("algorithms")
+    # SPEC 10's E3: the four algorithms, `modified` with both global rewards [D12]; the SAC and PPO families
+    paper = ["ddpg", "dec_maddpg", "maddpg", "modified", "modified_team"]
+    assert sorted({j["algo"] for j in jobs}) == sorted([*paper, "masac", "isac", "mappo", "ippo"])
+    assert len(jobs) == 9 and seeds_of(cfg, jobs) == [0, 1, 2]
+
+
+def test_comp_at_five_uavs_fifteen_users():
+    cfg, jobs = jobs_of("comp")
+    assert (cfg.scenario.num_uavs, cfg.scenario.num_users) == (5, 15)
+    assert sorted({j["scenario.comp"] for j in jobs}) == ["False", "True"]
+    assert len(jobs) == 2
+
+
+def test_grid():
+    _, jobs = jobs_of("grid")
+    combos = {(j["scenario.num_uavs"], j["scenario.num_users"], j["scenario.alpha"], j["scenario.comp"]) for j in jobs}
+    assert len(combos) == 2 * 2 * 2 * 2 and len(jobs) == 16
+
+
+def test_motion_at_alpha_08():
+    cfg, jobs = jobs_of("motion")
+    assert cfg.scenario.alpha == 0.8
+    motions = ["constant_acceleration", "constant_velocity", "constant_velocity_bounded"]
+    assert sorted({j["scenario.motion"] for j in jobs}) == motions
+
+
+@pytest.mark.parametrize(
+    "experiment,seeds",
+    [("algorithms", 5), ("comp", 5), ("motion", 5), ("alpha_sweep", 3), ("min_rate_sweep", 3), ("grid", 3)],
+)
+def test_standard_budget(experiment, seeds):
+    # issue 11: train=standard; 5 seeds for E3, E4, E6, 3 for the many-variant E1, E2, E5
+    cfg, jobs = jobs_of(experiment, "budget=standard")
+    assert seeds_of(cfg, jobs) == list(range(seeds))
+    assert cfg.train.total_decisions == 120_000 and cfg.train.threads == 1 and cfg.progress is False
+
+
+def test_sweep_part_by_command_line():
+    # a sweep split into parts: a swept key fixed on the command line runs only that part
+    _, jobs = jobs_of("grid", "budget=standard", "scenario.num_uavs=3")
+    assert {j["scenario.num_uavs"] for j in jobs} == {"3"} and len(jobs) == 8
+    assert {j["budget"] for j in jobs} == {"standard"}
+
+
+def test_resume_from_missing_file_is_a_clear_error(tmp_path):
+    with pytest.raises(checkpoint.CheckpointError, match="resume: .*nope.pt: no such checkpoint file"):
+        train(compose_run(f"resume={tmp_path / 'nope.pt'}"), tmp_path)
+
+
+def test_bad_resume_paths_and_hand_made_checkpoints_are_named(tmp_path, stopped):
+    saved = checkpoint.load(stopped)
+    cases = {"missing": (tmp_path / "nope.pt", "no such checkpoint file"), "folder": (tmp_path, "a folder")}
+    cases["empty"] = (tmp_path / "empty.pt", "not loadable")
+    (tmp_path / "empty.pt").write_bytes(b"")
+    for name, payload, message in (
+        ("no_config", {k: v for k, v in saved.items() if k != "config"}, "no run config"),
+        ("partial_config", saved | {"config": {"seed": 0}}, "its config is not a valid run config"),
+        ("no_buffer", {k: v for k, v in saved.items() if k != "buffer"}, "it has no buffer"),
+        ("bad_progress", saved | {"progress": {"frames": 4}}, "does not fit"),
+        ("mismatch", saved | {"config": wider(saved["config"])}, "does not fit this run's networks"),
+    ):
+        torch.save(payload, tmp_path / f"{name}.pt")
+        cases[name] = (tmp_path / f"{name}.pt", message)
+    for name, (path, message) in cases.items():
+        with pytest.raises(checkpoint.CheckpointError, match=f"resume: {re.escape(str(path))}.*{message}"):
+            train(compose_run_16(f"resume={path}"), tmp_path / name, overrides=[f"resume={path}"])
+        assert not (tmp_path / name).exists(), name
+
+
+def test_an_unexpected_failure_leaves_error_txt_and_a_summary(tmp_path, monkeypatch):
+    from uavvlc.learn.run.update import Updater
+    from uavvlc.report.sweep import load_job
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_fail(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 15:  # after the first checkpoint (frame 4: 12 updates): a bug, not bad input
+            raise RuntimeError("Input dtypes must be the same")
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_fail)
+    message = run_cli("train", monkeypatch, *QUICK, f"hydra.run.dir={tmp_path}")
+    assert message == f"RuntimeError: Input dtypes must be the same (the traceback: {tmp_path / 'error.txt'})"
+    assert "Traceback" in (tmp_path / "error.txt").read_text()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["error"] == "RuntimeError: Input dtypes must be the same"
+    assert summary["checkpoint"].endswith("last.pt") and summary["final_eval"] is None
+    assert load_job(tmp_path).status == "failed"
+
+
+SWEEP_TINY = [
+    "train.total_decisions=160",
+    "train.num_envs=2",
+    "train.init_random_decisions=40",
+    "train.eval_envs=2",
+    "train.final_eval_envs=2",
+    "scenario.frames_per_episode=5",
+    "train.actor_hidden=[16]",
+    "train.local_critic_hidden=[16]",
+    "train.global_critic_hidden=[16]",
+    "progress=false",
+]
+
+
+def multirun(tmp_path, launcher, sweep, status=0):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}"]
+    if launcher == "submitit_local":
+        command.append("hydra.launcher.timeout_min=5")
+    done = subprocess.run([*command, *SWEEP_TINY, *sweep], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == status, done.stderr[-3000:]
+    return sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith(".")), done
+
+
+# submitit_local is slow (a job per process, polled): `pytest -m slow` runs it; joblib is the default's
+@pytest.mark.parametrize("launcher", ["joblib", pytest.param("submitit_local", marks=pytest.mark.slow)])
+def test_tiny_multirun_produces_two_run_folders(tmp_path, launcher):
+    folders, _ = multirun(tmp_path, launcher, ["seed=0,1"])
+    assert len(folders) == 2
+    for folder in folders:
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["decisions"] == 160
+        assert (folder / ".hydra" / "overrides.yaml").is_file()
+    from uavvlc.report import main as report
+
+    report([str(tmp_path), "--no-trajectory"])
+    text = (tmp_path / "report.md").read_text()
+    assert "2 ok" in text and "seed" in text
+
+
+@pytest.mark.slow
+def test_a_multirun_of_batched_seeds_reads_as_a_seed_sweep(tmp_path):
+    """One job per variant, each training two seeds in one process: the report reads four runs."""
+    folders, _ = multirun(tmp_path, "joblib", ["scenario.alpha=0.2,0.8", "train.seeds=2"])
+    assert len(folders) == 2
+    for folder in folders:
+        assert sorted(p.name for p in folder.iterdir() if p.name.startswith("seed")) == ["seed0", "seed1"]
+    from uavvlc.report import main as report
+
+    report([str(tmp_path), "--no-trajectory"])
+    text = (tmp_path / "report.md").read_text()
+    assert "4 ok" in text, text[:2000]
+
+
+def test_a_failing_job_does_not_stop_the_others(tmp_path):
+    # the others go on, and the sweep's exit status says a job failed
+    folders, done = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"], status=1)
+    assert "1 job(s) of the sweep failed" in done.stdout
+    assert len(folders) == 2
+    ok = [f for f in folders if (f / "summary.json").exists()]
+    failed = [f for f in folders if (f / "error.txt").exists()]
+    assert len(ok) == 1 and len(failed) == 1
+    assert "scenario.alpha=7.0" in (failed[0] / "error.txt").read_text()

@@ -7,7 +7,7 @@ fused Adam per side. No module calls, no TensorDicts, no value estimator. What t
 update costs above this is its overhead; ``python -m uavvlc.bench train`` prints the ratio.
 
 :meth:`EagerLimit.from_loss` copies a project loss's weights (shared initialization), so that
-``tests/test_eager_limit.py`` can check both give the same losses and weights on the same
+``tests/bench/test_limit.py`` can check both give the same losses and weights on the same
 batches.
 """
 

@@ -236,7 +236,7 @@ class UavVlcEnv(EnvBase):
 
         TorchRL's box sampler is ``uniform_() * (high - low) + low`` over spec-shaped bound
         tensors, then re-checks the bounds; for the [-1, 1] box that is ``u * 2 - 1``, which cannot
-        leave it. (tests/test_env_layout.py checks the draws are TorchRL's.)
+        leave it. (tests/env/test_uav_vlc_env.py checks the draws are TorchRL's.)
         """
         (B,) = self.batch_size
         if self.action_generator is None:

@@ -8,7 +8,7 @@ arithmetic (the clipped surrogate on the stored advantage, TorchRL's Monte-Carlo
 ``TanhNormal``, the ``l2`` critic loss, advantage standardization when asked) with every mean
 per seed and each seed's entropy sample from its own stream
 (:mod:`uavvlc.learn.networks.seed_sampling`); GAE is TorchRL's (``make_value_estimator``).
-``tests/test_torchrl_losses.py`` checks it against ``ClipPPOLoss`` on the same minibatch: every
+``tests/learn/algorithms/test_ppo_loss.py`` checks it against ``ClipPPOLoss`` on the same minibatch: every
 output and every gradient.
 """
 
@@ -77,6 +77,7 @@ class SeedClipPPOLoss(LossModule):
         if value_type != ValueEstimators.GAE:
             raise NotImplementedError(f"value_type={value_type}: this loss takes GAE advantages")
         self.value_type = value_type
+        # LossModule's slot for its estimator (TorchRL's losses fill it so; its setter cannot take a module)
         self._value_estimator = GAE(value_network=self.critic_network, **hyperparams)
         self._forward_value_estimator_keys()
         return self

@@ -9,7 +9,7 @@ clipped double-Q minimum, ``l2`` on every critic) with every mean taken per seed
 per seed (``log_alpha [S]``), each seed's samples from its own stream
 (:mod:`uavvlc.learn.networks.seed_sampling`), and the critics of every seed and copy in one
 stacked matmul (:class:`~uavvlc.learn.networks.probabilistic.QEnsemble`) where ``SACLoss`` maps
-one critic over its copies with ``vmap``. ``tests/test_torchrl_losses.py`` checks it against
+one critic over its copies with ``vmap``. ``tests/learn/algorithms/test_sac_loss.py`` checks it against
 ``SACLoss`` on the same batch and weights: every output and every gradient.
 
 Outputs (per seed ``[S]``, a batch ``[n]`` counting as one seed): ``loss_actor``, ``loss_qvalue``
@@ -110,6 +110,7 @@ class SeedSACLoss(LossModule):
         if value_type != ValueEstimators.TD0:
             raise NotImplementedError(f"value_type={value_type}: this loss bootstraps one step (TD0) only")
         self.value_type, self.gamma = value_type, hyperparams.get("gamma", getattr(self, "gamma", None))
+        # LossModule's slot for its estimator (TorchRL's losses fill it so; its setter cannot take a module)
         self._value_estimator = TD0Estimator(gamma=self.gamma, value_network=None)
         self._forward_value_estimator_keys()
         return self

@@ -44,6 +44,20 @@ class Td3Config(AlgoConfig):
             ("algo.policy_delay", self.policy_delay >= 1, "an integer >= 1"),
             ("algo.policy_noise", self.policy_noise >= 0, "a number >= 0"),
             ("algo.noise_clip", self.noise_clip >= 0, "a number >= 0"),
+            (
+                "train.n_step",
+                run.train.n_step == 1,
+                f"1 with algo={self.name} (TorchRL's TD3Loss bootstraps one step: its replay keeps no window lengths)",
+            ),
+            *[
+                (
+                    f"control.{part}",
+                    getattr(run.control, part) == "agents",
+                    f"'agents' with algo={self.name} (TorchRL's TD3Loss feeds its target critics the actor's inputs "
+                    "only, not the heuristic's part of the executed action)",
+                )
+                for part in ("motion", "allocation")
+            ],
             *not_done_by(self, run, ("design.bc_weight", "train.actor_saturation_penalty")),
             *replay_rules(run),
         ]

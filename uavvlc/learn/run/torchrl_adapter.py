@@ -3,8 +3,8 @@
 ``Collector`` keeps the tensordict it carries from one batch to the next (the env's current
 step: observations, the physical state, the episode's progress) in a private attribute, and its
 public ``state_dict`` leaves it out. An exact resume (a resumed run ending with the numbers of an
-uninterrupted one, tested in ``tests/test_train.py``) needs it, so it is read and restored here
-and nowhere else. If TorchRL renames the attribute, ``tests/test_torchrl_adapter.py`` fails first.
+uninterrupted one, tested in ``tests/learn/run/test_experiment.py``) needs it, so it is read and restored here
+and nowhere else. If TorchRL renames the attribute, ``tests/learn/run/test_torchrl_adapter.py`` fails first.
 """
 
 from __future__ import annotations

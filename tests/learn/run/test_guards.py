@@ -1,0 +1,173 @@
+"""What keeps a run from giving wrong results silently (``uavvlc/learn/run/guards.py``): a signal is
+honoured within one update with a checkpoint and a summary (also in the final evaluation), the
+handler found on entry is put back, a second signal exits at once, a sequential sweep stops
+launching after one; non-finite weights stop the run with ``last_good.pt`` holding finite ones."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from runs import TINY_16, compose_run, compose_run_16, run_cli
+from uavvlc.learn.records import checkpoint
+from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
+from uavvlc.train import train
+
+
+def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
+    import signal
+
+    import uavvlc.learn.run.experiment as trainer
+
+    original = trainer.env_metrics
+    frames = {"n": 0}
+
+    def metrics_then_signal(data, prefix=""):
+        if prefix == "train/":
+            frames["n"] += 1
+            if frames["n"] == 3:
+                signal.raise_signal(signal.SIGTERM)
+        return original(data, prefix)
+
+    monkeypatch.setattr(trainer, "env_metrics", metrics_then_signal)
+    summary = train(compose_run(), tmp_path)
+    assert summary["frames"] == 3
+    assert checkpoint.load(tmp_path / "checkpoints" / "last.pt")["progress"]["frame"] == 3
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
+
+
+def test_a_signal_is_honoured_within_one_update(tmp_path, monkeypatch):
+    from uavvlc.learn.run.update import Updater
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_signal(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 3:  # mid-frame: the frame owes more updates than this
+            signal.raise_signal(signal.SIGTERM)
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_signal)
+    summary = train(compose_run_16("train.updates_per_decision=1"), tmp_path)  # 40 updates a frame
+    assert summary["stopped_by"] == "SIGTERM" and summary["updates"] == 3
+    saved = checkpoint.load(tmp_path / "checkpoints" / "last.pt")
+    assert saved["progress"]["updates"] == 3 and saved["progress"]["owed_updates"] == 37  # still owed
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_a_second_signal_exits_at_once():
+    # the handler found on entry is put back (the default one, or SIG_IGN in a job started in the
+    # background by a shell without job control, as nohup ... & does)
+    before = signal.getsignal(signal.SIGINT)
+    with StopSignals() as signals:
+        signal.raise_signal(signal.SIGINT)
+        assert signals.received == "SIGINT"
+        with pytest.raises(SystemExit) as exit_status:
+            signal.raise_signal(signal.SIGTERM)
+    assert exit_status.value.code == 128 + signal.SIGTERM
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_sequential_sweep_stops_launching_after_a_signal(tmp_path):
+    long_run = [item for item in TINY_16 if not item.startswith("train.total_decisions")] + [
+        "train.total_decisions=40000"
+    ]
+    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra.sweep.dir={tmp_path}", *long_run, "seed=0,1,2"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    metrics = tmp_path / f"0_{'seed=0'}"
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(tmp_path.glob("0_*/metrics.csv")):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGTERM)
+    output, _ = process.communicate(timeout=120)
+    assert process.returncode == 128 + signal.SIGTERM, output[-2000:]
+    jobs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert len(jobs) == 1 and jobs[0].startswith("0_"), jobs  # jobs 1 and 2 never started
+    assert (tmp_path / jobs[0] / "checkpoints" / "last.pt").is_file(), metrics
+
+
+def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(tmp_path, monkeypatch, capsys):
+    import uavvlc.learn.run.experiment as trainer
+
+    original = trainer.evaluate_seeds
+
+    def signal_midway(policy, env, seed, seeds, should_stop=None):
+        calls = {"n": 0}
+
+        def policy_then_signal(td):
+            calls["n"] += 1
+            if should_stop is not None and calls["n"] == 3:  # the final evaluation, at its third step
+                signal.raise_signal(signal.SIGTERM)
+            return policy(td)
+
+        return original(policy_then_signal, env, seed, seeds, should_stop)
+
+    monkeypatch.setattr(trainer, "evaluate_seeds", signal_midway)
+    seen = []
+    # outside the trainer, this test's own handler: a SIGTERM that got past the trainer lands here
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
+    try:
+        status = run_cli("train", monkeypatch, *TINY_16, f"hydra.run.dir={tmp_path}")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert status == 128 + signal.SIGTERM and not seen
+    assert summary["stopped_by"] == "SIGTERM" and summary["final_eval"] is None and summary["frames"] == 8
+    assert summary["checkpoint"].endswith("final.pt")
+    assert checkpoint.load(tmp_path / "checkpoints" / "final.pt")["progress"]["frame"] == 8  # whole
+    assert "SIGTERM received during the final evaluation" in capsys.readouterr().out
+    monkeypatch.setattr(trainer, "evaluate_seeds", original)  # resumed in place, final.pt redoes the evaluation
+    final = tmp_path / "checkpoints" / "final.pt"
+    redone = train(compose_run_16(f"resume={final}"), tmp_path, overrides=[f"resume={final}"])
+    assert redone["stopped_by"] is None and redone["final_eval"] is not None and redone["frames"] == 8
+
+
+def test_a_second_signal_exits_at_once_with_a_summary(tmp_path, monkeypatch):
+    from uavvlc.learn.run.update import Updater
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_signals(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            signal.raise_signal(signal.SIGTERM)
+            signal.raise_signal(signal.SIGINT)  # before the first is honoured
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_signals)
+    before = signal.getsignal(signal.SIGINT)  # the handler found on entry is put back
+    with pytest.raises(SystemExit) as exit_status:
+        train(compose_run_16("train.updates_per_decision=1", "train.checkpoint_every_decisions=40"), tmp_path)
+    assert exit_status.value.code == 128 + signal.SIGINT
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["stopped_by"] == "SIGTERM, then SIGINT" and summary["final_eval"] is None
+    assert summary["checkpoint"].endswith("last.pt") and summary["frames"] == 1  # the last one written
+    assert checkpoint.load(summary["checkpoint"])["progress"]["frame"] == 1
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_last_good_holds_finite_weights_when_an_update_poisons_them(tmp_path, monkeypatch):
+    from uavvlc.learn.run.update import Updater
+
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_poison(self, batch):
+        out = original(self, batch)
+        calls["n"] += 1
+        if calls["n"] == 20:  # after the first checkpoint (frame 4): an update that breaks the weights
+            with torch.no_grad():
+                self.stages[0].groups[0]["params"][0].fill_(float("inf"))  # a critic's weight
+        return out
+
+    monkeypatch.setattr(Updater, "update", update_then_poison)
+    with pytest.raises(NonFiniteWeights, match="last state with finite weights is in"):
+        train(compose_run_16(), tmp_path)
+    good = checkpoint.load(tmp_path / "checkpoints" / "last_good.pt")
+    assert all(torch.isfinite(v).all() for v in good["loss"].values() if v.is_floating_point())
+    assert good["progress"]["frame"] == 4
+    last = checkpoint.load(tmp_path / "checkpoints" / "last.pt")  # never overwritten with poisoned weights
+    assert all(torch.isfinite(v).all() for v in last["loss"].values() if v.is_floating_point())
