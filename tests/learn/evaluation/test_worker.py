@@ -21,6 +21,7 @@ from uavvlc.learn.evaluation.references import reference_evaluations
 from uavvlc.learn.evaluation.worker import EvaluationWorker, periodic_env, periodic_evaluation, reference_env
 from uavvlc.learn.records import checkpoint
 from uavvlc.learn.run import experiment
+from uavvlc.learn.run import rows as rows_module
 from uavvlc.train import train
 
 REFERENCES = ("heuristic", "ceiling", "random")
@@ -80,10 +81,14 @@ def test_the_workers_numbers_are_the_inline_ones(seeds, control):
 def test_a_run_with_the_worker_is_the_run_without(tmp_path, monkeypatch, batch):
     inline = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "inline")
     monkeypatch.setattr(experiment, "EvaluationWorker", BegunWorker)
-    BegunWorker.delivered = []
+    BegunWorker.delivered, inline_calls = [], []
+    original = rows_module.periodic_evaluation
+    monkeypatch.setattr(rows_module, "periodic_evaluation", lambda *a: inline_calls.append(1) or original(*a))
     beside = train(compose_run(*batch), tmp_path / "beside")
-    # every periodic evaluation (frames 4 and 8) and the references came from the worker
+    # every periodic evaluation (frames 4 and 8) and the references came from the worker, and the
+    # run computed none itself (the last one too: its row is written before the worker is closed)
     assert BegunWorker.delivered.count("policy") == 2 and "references" in BegunWorker.delivered
+    assert inline_calls == []
     folders = ["."] if not batch else ["seed0", "seed1"]
     for folder in folders:
         assert rows(tmp_path / "beside" / folder) == rows(tmp_path / "inline" / folder)

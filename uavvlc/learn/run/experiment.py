@@ -272,6 +272,9 @@ class Experiment:
             try:
                 final = self._train()
                 evaluations = self._final_evaluations(final)
+                # the rows still held, while the worker is there to deliver their evaluations (it
+                # computed them during the final evaluation; after it, the run would redo them)
+                self.rows.write(wait=True)
             except (NonFiniteLoss, NonFiniteWeights) as err:
                 good = self.out / "checkpoints" / "last_good.pt"
                 self._failure_summary(str(err), good if good.is_file() else None)
