@@ -77,7 +77,10 @@ def test_the_workers_numbers_are_the_inline_ones(seeds, control):
     assert references == reference_evaluations(reference_env(run), control_split(run.control, run.scenario), 10_000)
 
 
-@pytest.mark.parametrize("batch", [[], ["train.seeds=2"]], ids=["single", "batched"])
+# the single run is the batched one's code at S=1 (no branch on the seed count): slow only
+@pytest.mark.parametrize(
+    "batch", [pytest.param([], marks=pytest.mark.slow), ["train.seeds=2"]], ids=["single", "batched"]
+)
 def test_a_run_with_the_worker_is_the_run_without(tmp_path, monkeypatch, batch):
     inline = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "inline")
     monkeypatch.setattr(experiment, "EvaluationWorker", BegunWorker)
@@ -113,7 +116,10 @@ def test_the_run_takes_the_workers_references(tmp_path, monkeypatch):
     ("code", "note"),
     [
         ("import time; time.sleep(600)", None),  # never begins: killed, no note
-        (BEGUN + "sys.exit('the worker ran out of memory')", "the worker ran out of memory"),
+        # the same path as "failed" but for the note's words: slow only
+        pytest.param(
+            BEGUN + "sys.exit('the worker ran out of memory')", "the worker ran out of memory", marks=pytest.mark.slow
+        ),
         (BEGUN + message_code(("error", "RuntimeError: a broken env")), "failed: RuntimeError: a broken env"),
     ],
     ids=["not-begun", "died", "failed"],
@@ -132,7 +138,10 @@ def test_a_worker_that_cannot_deliver_leaves_the_run_to_compute_them(tmp_path, m
         assert summary[f"{name}_policy_eval"] == inline[f"{name}_policy_eval"]
 
 
-@pytest.mark.parametrize("batch", [[], ["train.seeds=2"]], ids=["single", "batched"])
+# the single run is the batched one's code at S=1 (no branch on the seed count): slow only
+@pytest.mark.parametrize(
+    "batch", [pytest.param([], marks=pytest.mark.slow), ["train.seeds=2"]], ids=["single", "batched"]
+)
 def test_a_checkpoint_holds_the_pending_rows_and_a_resume_finishes_them(tmp_path, monkeypatch, batch):
     """A checkpoint written while its frame's evaluation is in the worker holds that frame's row
     and the actor's weights, and does not wait: a resume (here without a worker) evaluates them and
