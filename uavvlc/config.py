@@ -17,6 +17,7 @@ USER_MOBILITY_MODELS = ("gauss_markov", "random_walk", "static")
 GLOBAL_REWARDS = ("interference", "team")
 RATE_REFERENCES = ("channel", "paper")
 DTYPES = ("float32", "float64")
+SURROGATES = ("sigmoid", "none")
 
 
 class ConfigError(ValueError):
@@ -53,6 +54,20 @@ class ChannelConfig:
     def noise_power(self) -> float:
         """B_w * sigma^2, A^2."""
         return self.bandwidth * self.noise_psd
+
+
+@dataclass
+class SurrogateConfig:
+    """Gradients at the model's steps on the differentiable path (SPEC 8c; docs/model.md).
+
+    The forward stays exact; only the backward of a step is replaced, by the gradient of a
+    sigmoid of temperature ``tau`` (cosine units: ``cos psi - cos psi_c``), which tends to the
+    step's as ``tau -> 0``.
+    """
+
+    kind: str = "sigmoid"  # "sigmoid" or "none" (the exact gradient: zero across every step)
+    fov_temperature: float = 0.02  # tau of the field-of-view cut of each link's gain
+    outage_temperature: float = 0.02  # tau of the outage indicator, over each user's best margin to its serving UAVs
 
 
 @dataclass
@@ -96,6 +111,10 @@ class ScenarioConfig:
     global_reward: str = "interference"  # [D12] or "team" (sum of local rewards)
     # --- numerics
     dtype: str = "float32"
+    # --- learning through the physics (SPEC 8c): a step one autograd graph from the action (and
+    # a tracked state) to the reward and observation; off, the env detaches the action
+    differentiable: bool = False
+    surrogate: SurrogateConfig = field(default_factory=SurrogateConfig)
 
     # derived quantities --------------------------------------------------------------------
     @property
@@ -139,6 +158,8 @@ class ScenarioConfig:
     def __post_init__(self) -> None:
         if isinstance(self.channel, dict):
             self.channel = ChannelConfig(**self.channel)
+        if isinstance(self.surrogate, dict):
+            self.surrogate = SurrogateConfig(**self.surrogate)
         self.validate()
 
     # validation ----------------------------------------------------------------------------
@@ -211,6 +232,9 @@ class ScenarioConfig:
             ("global_reward", self.global_reward in GLOBAL_REWARDS, f"one of {list(GLOBAL_REWARDS)}"),
             ("reward_rate_reference", self.reward_rate_reference in RATE_REFERENCES, f"one of {list(RATE_REFERENCES)}"),
             ("dtype", self.dtype in DTYPES, f"one of {list(DTYPES)}"),
+            ("surrogate.kind", self.surrogate.kind in SURROGATES, f"one of {list(SURROGATES)}"),
+            ("surrogate.fov_temperature", self.surrogate.fov_temperature > 0, "a number > 0 (cosine units)"),
+            ("surrogate.outage_temperature", self.surrogate.outage_temperature > 0, "a number > 0 (cosine units)"),
         ]
 
 

@@ -11,7 +11,8 @@ import math
 import torch
 
 from uavvlc.config import ChannelConfig
-from uavvlc.env.layout import float_mask
+from uavvlc.env.layout import add_, float_mask, mul_, tracked
+from uavvlc.env.surrogate import soft_in_view
 
 
 def lambertian_gain(channel: ChannelConfig, cos_angle, distance_sq):
@@ -22,13 +23,27 @@ def lambertian_gain(channel: ChannelConfig, cos_angle, distance_sq):
 
 
 def channel_gain(
-    channel: ChannelConfig, uav_position: torch.Tensor, user_position: torch.Tensor, axis: int = -1
+    channel: ChannelConfig,
+    uav_position: torch.Tensor,
+    user_position: torch.Tensor,
+    axis: int = -1,
+    fov_temperature: float | None = None,
 ) -> torch.Tensor:
     """Gains ``[..., F, M]`` from UAVs ``[..., F, 3]`` to users ``[..., M, 3]``; 0 outside the FoV.
 
     ``axis`` is the (negative) dim of the x/y/z axis. The env passes ``axis=-2``: positions
     ``[..., F, 3, B]`` and ``[..., M, 3, B]`` with the batch last, giving gains ``[..., F, M, B]``.
+    ``fov_temperature``: the cut's surrogate gradient on the differentiable path
+    (:mod:`uavvlc.env.surrogate`); the values are the same.
     """
+    cos_angle, distance_sq = link_geometry(uav_position, user_position, axis)
+    return gain_of(channel, cos_angle, distance_sq, fov_temperature)
+
+
+def link_geometry(
+    uav_position: torch.Tensor, user_position: torch.Tensor, axis: int = -1
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``cos(phi)`` and ``d^2`` of every link (see :func:`channel_gain` for the shapes)."""
     if axis >= 0:
         raise ValueError(f"axis={axis}: pass a negative dim (counted from the end)")
     # per axis rather than one [..., F, M, 3] offset: reducing a size-3 axis is slow on CPU
@@ -36,10 +51,18 @@ def channel_gain(
         uav_position.select(axis, i).unsqueeze(axis) - user_position.select(axis, i).unsqueeze(axis - 1)
         for i in range(3)
     )
-    distance_sq = dx.mul_(dx).add_(dy.mul_(dy)).add_(dz * dz)  # (dx^2 + dy^2) + dz^2, in place
-    cos_angle = distance_sq.rsqrt().mul_(dz)
-    gain = lambertian_gain(channel, cos_angle, distance_sq)
-    return gain.mul_(float_mask(torch.ge, cos_angle, math.cos(math.radians(channel.field_of_view_deg))))
+    distance_sq = add_(add_(mul_(dx, dx), mul_(dy, dy)), dz * dz)  # (dx^2 + dy^2) + dz^2, in place
+    return mul_(distance_sq.rsqrt(), dz), distance_sq
+
+
+def gain_of(
+    channel: ChannelConfig, cos_angle: torch.Tensor, distance_sq: torch.Tensor, fov_temperature: float | None = None
+) -> torch.Tensor:
+    """The gain of links of the given geometry, cut to 0 outside the field of view."""
+    in_view = float_mask(torch.ge, cos_angle, math.cos(math.radians(channel.field_of_view_deg)))
+    if tracked(cos_angle):
+        in_view = soft_in_view(channel, cos_angle, in_view, fov_temperature)
+    return mul_(lambertian_gain(channel, cos_angle, distance_sq), in_view)
 
 
 def gain_straight_down(channel: ChannelConfig, altitude: float) -> float:

@@ -15,11 +15,12 @@ import torch
 from uavvlc.config import ScenarioConfig
 from uavvlc.env.actions import acceleration_from_command, frame_end_velocity, layout_of
 from uavvlc.env.allocation import allocate_power, select_links
-from uavvlc.env.channel import channel_gain
+from uavvlc.env.channel import gain_of, link_geometry
 from uavvlc.env.kinematics import redraw_user_velocity, uav_slot, user_slot
-from uavvlc.env.layout import BATCH_LAST, batch_first, batch_last, batch_last_shape, float_mask
+from uavvlc.env.layout import BATCH_LAST, batch_first, batch_last, batch_last_shape, float_mask, tracked
 from uavvlc.env.observation import ObservationMap
 from uavvlc.env.rates import interference_penalty, link_state, local_reward, outage_share
+from uavvlc.env.surrogate import Temperatures, soft_outage
 
 INTERFERENCE_KEYS = ("interference_intra", "interference_inter")
 
@@ -48,18 +49,37 @@ def phase(cfg: ScenarioConfig, slot: torch.Tensor) -> torch.Tensor:
     return (slot // cfg.slots_per_decision) % cfg.decisions_per_frame
 
 
-def step(cfg: ScenarioConfig, observation_map: ObservationMap, rng, state: dict, action: torch.Tensor) -> StepResult:
-    """The step from ``state`` (batch-first, ``STATE_KEYS``) under ``action`` ``[B, F, 3 + 2M]`` in [-1, 1]."""
+def step(
+    cfg: ScenarioConfig,
+    observation_map: ObservationMap,
+    rng,
+    state: dict,
+    action: torch.Tensor,
+    temperatures: Temperatures | None = None,
+) -> StepResult:
+    """The step from ``state`` (batch-first, ``STATE_KEYS``) under ``action`` ``[B, F, 3 + 2M]`` in [-1, 1].
+
+    When autograd records the action or the state (the differentiable path), the same numbers as
+    one graph; ``temperatures`` then gives the steps' surrogate gradients (None: exact).
+    """
     layout, S = layout_of(cfg), cfg.slots_per_decision
+    temperatures = temperatures or Temperatures(None, None)
     motion = frame_start(cfg, state, layout.motion(action), rng)
     tracks = move(cfg, state, motion)
-    gains = channel_gain(cfg.channel, tracks.uav, tracks.user, axis=-2)  # [S+1, F, M, B]
+    cos_angle, distance_sq = link_geometry(tracks.uav, tracks.user, axis=-2)  # [S+1, F, M, B]
+    gains = gain_of(cfg.channel, cos_angle, distance_sq, temperatures.field_of_view)
     link_action = batch_last(action)  # [F, 3 + 2M, B]: the action's entries along dim -2
-    selection = select_links(cfg, layout.association(link_action, dim=-2), gains[0], BATCH_LAST)
+    # the association is discrete: held within the step (no gradient through the choice; Danskin)
+    preference = layout.association(link_action, dim=-2).detach()
+    selection = select_links(cfg, preference, gains[0].detach(), BATCH_LAST)
     association = selection.association  # [F, M, B], 0/1
     power = allocate_power(cfg, layout.power(link_action, dim=-2), association, BATCH_LAST)
     links = link_state(cfg, gains[:S], association, power, BATCH_LAST, served=selection.served)
-    outage = slot_mean(outage_share(cfg, links.link_rate.sum(BATCH_LAST.uav), BATCH_LAST))  # [B]
+    outage = outage_share(cfg, links.link_rate.sum(BATCH_LAST.uav), BATCH_LAST)  # [S, B]
+    if tracked(cos_angle):  # the users each UAV wants (a positive preference), served or out of its view
+        wanted = float_mask(torch.gt, preference, 0.0)
+        outage = soft_outage(cfg.channel, outage, cos_angle[:S], wanted, BATCH_LAST, temperatures.outage)
+    outage = slot_mean(outage)  # [B]
     link_rate = slot_mean(links.link_rate)
     reward = local_reward(cfg, link_rate, power, outage, BATCH_LAST)  # [F, B]
     if cfg.global_reward == "interference":
@@ -119,17 +139,15 @@ def move(cfg: ScenarioConfig, state: dict, motion: dict) -> Tracks:
     uav_position, user_position = state["uav_position"], state["user_position"]
     uav_velocity, user_velocity = motion["uav_velocity"], motion["user_velocity"]
     acceleration = motion["uav_acceleration"]
-    uav_track = uav_position.new_empty((S + 1, *batch_last_shape(uav_position)))
-    user_track = user_position.new_empty((S + 1, *batch_last_shape(user_position)))
-    batch_last(uav_position, out=uav_track[0])
-    batch_last(user_position, out=user_track[0])
+    keep = tracked(uav_position, uav_velocity, acceleration)  # the UAVs' motion in a graph
+    uav_track, user_track = SlotTrack(uav_position, S, keep), SlotTrack(user_position, S, keep)
     hits = torch.zeros(uav_position.shape[:2], dtype=uav_position.dtype, device=uav_position.device)
-    for s in range(S):  # confinement depends on where the previous slot ended: no closed form
+    for _ in range(S):  # confinement depends on where the previous slot ended: no closed form
         uav_position, uav_velocity, hit = uav_slot(cfg, uav_position, uav_velocity, acceleration)
         user_position, user_velocity = user_slot(cfg, user_position, user_velocity)
         hits += hit
-        batch_last(uav_position, out=uav_track[s + 1])
-        batch_last(user_position, out=user_track[s + 1])
+        uav_track.append(uav_position)
+        user_track.append(user_position)
     end = {
         "uav_position": uav_position,
         "uav_velocity": uav_velocity,
@@ -137,7 +155,34 @@ def move(cfg: ScenarioConfig, state: dict, motion: dict) -> Tracks:
         "user_position": user_position,
         "user_velocity": user_velocity,
     }
-    return Tracks(uav_track, user_track, end, hits)
+    return Tracks(uav_track.stacked(), user_track.stacked(), end, hits)
+
+
+class SlotTrack:
+    """Batch-first positions ``[B, E, 3]``, slot after slot, as one batch-last ``[S + 1, E, 3, B]``.
+
+    The fast path writes each into a preallocated track; on the differentiable path (``keep``),
+    where such writes would put the graph's history into a buffer in place, they are kept and
+    stacked: the same numbers.
+    """
+
+    def __init__(self, first: torch.Tensor, slots: int, keep: bool):
+        self.keep, self.count = keep, 1
+        if keep:
+            self.positions = [batch_last(first)]
+        else:
+            self.track = first.new_empty((slots + 1, *batch_last_shape(first)))
+            batch_last(first, out=self.track[0])
+
+    def append(self, position: torch.Tensor) -> None:
+        if self.keep:
+            self.positions.append(batch_last(position))
+        else:
+            batch_last(position, out=self.track[self.count])
+        self.count += 1
+
+    def stacked(self) -> torch.Tensor:
+        return torch.stack(self.positions) if self.keep else self.track
 
 
 def step_info(gain, association, power, links, link_rate, outage, hits) -> dict[str, torch.Tensor]:

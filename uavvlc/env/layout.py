@@ -11,6 +11,7 @@ All dims here are negative (counted from the end), so any leading dims (slots, .
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -57,15 +58,62 @@ def float_mask(compare: Callable, a: torch.Tensor, b) -> torch.Tensor:
     return compare(a, b, out=a.new_empty(0))  # an empty out= takes the broadcast shape
 
 
+def tracked(*tensors: torch.Tensor) -> bool:
+    """Whether autograd records ops on any of ``tensors``: the differentiable path (SPEC 8c).
+
+    The physics then computes out of place where an in-place op would overwrite what a backward
+    needs, with the same ops in the same order, so both paths give the same numbers.
+    """
+    return torch.is_grad_enabled() and any(t.requires_grad for t in tensors)
+
+
+def mul_(a: torch.Tensor, b) -> torch.Tensor:
+    """``a.mul_(b)``, or ``a * b`` when autograd records either (the same numbers)."""
+    return a * b if tracked(a, *([b] if isinstance(b, torch.Tensor) else [])) else a.mul_(b)
+
+
+def add_(a: torch.Tensor, b) -> torch.Tensor:
+    """``a.add_(b)``, or ``a + b`` when autograd records either (the same numbers)."""
+    return a + b if tracked(a, *([b] if isinstance(b, torch.Tensor) else [])) else a.add_(b)
+
+
 def log_(x: torch.Tensor) -> torch.Tensor:
     """``x.log_()``, in place; see :func:`log2_`."""
-    return _numpy_in_place(np.log, x) if _numpy_ok(x) else x.log_()
+    return _log(x, np.log, 1.0)
 
 
 def log2_(x: torch.Tensor) -> torch.Tensor:
     """``x.log2_()``, in place. On CPU through numpy's vectorized log, ~3x faster than torch's here
-    (the two agree to an ulp or so); elsewhere torch's."""
-    return _numpy_in_place(np.log2, x) if _numpy_ok(x) else x.log2_()
+    (the two agree to an ulp or so); elsewhere torch's. When autograd records ``x`` (the
+    differentiable path), out of place with the same kernel, and its derivative."""
+    return _log(x, np.log2, math.log(2.0))
+
+
+def _log(x: torch.Tensor, function, nats_per_unit: float) -> torch.Tensor:
+    if tracked(x):
+        return NumpyLog.apply(x, function, nats_per_unit)
+    if _numpy_ok(x):
+        return _numpy_in_place(function, x)
+    return x.log_() if function is np.log else x.log2_()
+
+
+class NumpyLog(torch.autograd.Function):
+    """``log`` or ``log2`` of a tracked tensor by the kernel the fast path uses (numpy's on CPU,
+    torch's elsewhere): the same numbers on both paths; the derivative is ``1 / (x ln b)``."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, function, nats_per_unit: float) -> torch.Tensor:
+        ctx.save_for_backward(x)
+        ctx.nats_per_unit = nats_per_unit
+        out = x.detach().clone()
+        if _numpy_ok(out):
+            return _numpy_in_place(function, out)
+        return out.log_() if function is np.log else out.log2_()
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        (x,) = ctx.saved_tensors
+        return grad / (x * ctx.nats_per_unit), None, None
 
 
 def _numpy_ok(x: torch.Tensor) -> bool:

@@ -26,6 +26,7 @@ from uavvlc.env.observation import ObservationMap
 from uavvlc.env.specs import AGENT_INFO_KEYS, DONE_FLAGS, GROUP, LINK_INFO_KEYS, SCALAR_INFO_KEYS, make_specs
 from uavvlc.env.state import STATE_KEYS, random_state, state_problems
 from uavvlc.env.streams import BlockGenerator
+from uavvlc.env.surrogate import Temperatures
 
 
 class UavVlcEnv(EnvBase):
@@ -66,6 +67,8 @@ class UavVlcEnv(EnvBase):
         self.observation_spec, self.state_spec = specs.observation, specs.state
         self.action_spec, self.reward_spec, self.done_spec = specs.action, specs.reward, specs.done
         self.last_output: TensorDictBase | None = None  # what render() draws
+        # the steps' surrogate gradients on the differentiable path (a learner may anneal them)
+        self.temperatures = Temperatures.of(cfg.surrogate)
         # where rand_action draws: None, torch's global generator (TorchRL's convention); a
         # BlockGenerator, block k of the batch from its generator k (a batched run's seeds)
         self.action_generator: BlockGenerator | None = None
@@ -167,7 +170,9 @@ class UavVlcEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = self._checked_action(tensordict.get((GROUP, "action")))  # [B, F, 3 + 2M]
         state = {key: tensordict.get(("state", key)) for key in STATE_KEYS}
-        out = dynamics.step(self.cfg, self.observation_map, self.rng, state, action)
+        if not self.cfg.differentiable:  # the fast path, whatever autograd records upstream
+            action, state = action.detach(), {key: value.detach() for key, value in state.items()}
+        out = dynamics.step(self.cfg, self.observation_map, self.rng, state, action, self.temperatures)
         return self._output(
             out.observation, out.state, out.info, out.agent_info, out.global_reward, out.truncated, out.reward
         )
@@ -212,6 +217,8 @@ class UavVlcEnv(EnvBase):
         """Whether :meth:`rollout` may take its own loop: no option that changes TorchRL's."""
         plain = {"auto_reset", "tensordict", "trust_policy", "set_state", "return_contiguous", "break_when_any_done"}
         if max_steps < 1 or callback is not None or not plain.issuperset(kwargs):
+            return False
+        if self.cfg.differentiable:  # TorchRL's loop keeps every step's graph (its writes would too, in place)
             return False
         if isinstance(policy, torch.nn.Module) and not isinstance(policy, TensorDictModuleBase):
             return False  # TorchRL wraps such a module to read and write the env's keys
