@@ -35,6 +35,21 @@ RUNS = {
     "env-one-decision-per-frame": ["env", *FAST_ENV, "--slots-per-decision", "100", "--reference", REFERENCE],
     "env-no-reference": ["env", *FAST_ENV],
     "train": ["train", *FAST_TRAIN, "--algos", "modified", "ddpg", "--sizes", "quick", "--threads", "1"],
+    "window": [
+        "window",
+        "--envs",
+        "2",
+        "--horizons",
+        "2",
+        "--seconds",
+        "0.01",
+        "--rounds",
+        "1",
+        "--budget-gib",
+        "1",
+        "--threads",
+        "1",
+    ],
     # two tiny seeds batched against two separate runs (each a process of its own)
     "seeds": [
         "seeds",

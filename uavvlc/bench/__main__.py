@@ -1,4 +1,4 @@
-"""``python -m uavvlc.bench env|train|seeds [options]``; ``--help`` lists the options."""
+"""``python -m uavvlc.bench env|train|seeds|window [options]``; ``--help`` lists the options."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 
 import torch
 
-from uavvlc.bench import env, seeds, updates
+from uavvlc.bench import env, seeds, updates, window
 from uavvlc.bench.arguments import integer_at_least
 
 
@@ -19,7 +19,8 @@ def make_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentP
     env.add_arguments(sub.add_parser("env", help="env.rollout throughput (beside the scalar reference: --reference)"))
     updates.add_arguments(sub.add_parser("train", help="one update of each algorithm against two baselines"))
     seeds.add_arguments(sub.add_parser("seeds", help="train.seeds=N in one process against N separate runs"))
-    for name in ("env", "train"):
+    window.add_arguments(sub.add_parser("window", help="one analytic-gradient window beside one off-policy update"))
+    for name in ("env", "train", "window"):
         sub.choices[name].add_argument(
             "--threads", type=integer_at_least(1), default=None, help="torch threads (default: torch's)"
         )
@@ -32,7 +33,12 @@ def main(argv: list[str] | None = None) -> None:
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # storage-initialization notices
     if getattr(args, "threads", None):  # seeds: every run its own process, its threads its own
         torch.set_num_threads(args.threads)
-    benches = {"env": env.bench_env, "train": updates.bench_train, "seeds": seeds.bench_seeds}
+    benches = {
+        "env": env.bench_env,
+        "train": updates.bench_train,
+        "seeds": seeds.bench_seeds,
+        "window": window.bench_window,
+    }
     benches[args.what](args)
 
 
