@@ -6,7 +6,8 @@ do; the loops build a run's algorithm with :func:`make_algorithm` and name none 
   (:mod:`.ddpg`);
 - ``sac``: masac and isac on TorchRL's ``SACLoss`` arithmetic (:mod:`.sac`);
 - ``ppo``: mappo and ippo on TorchRL's ``ClipPPOLoss`` arithmetic with GAE (:mod:`.ppo`);
-- ``td3``: matd3 and itd3 on TorchRL's ``TD3Loss`` (:mod:`.td3`), the example of docs/algorithms.md.
+- ``td3``: matd3 and itd3 on TorchRL's ``TD3Loss`` (:mod:`.td3`), the example of docs/algorithms.md;
+- ``shac``: shac and apg, learning through the differentiable env (:mod:`.shac`, SPEC 8c).
 
 How to add one: docs/algorithms.md.
 """
@@ -21,12 +22,13 @@ from uavvlc.learn.algorithms.base import Algorithm, NonFiniteLoss, UpdateStage, 
 from uavvlc.learn.algorithms.ddpg import DdpgConfig
 from uavvlc.learn.algorithms.ppo import PpoConfig
 from uavvlc.learn.algorithms.sac import SacConfig
+from uavvlc.learn.algorithms.shac import ShacConfig
 from uavvlc.learn.algorithms.td3 import Td3Config
 from uavvlc.learn.config import AlgoConfig, RunConfig
 
 #: every family's config, by ``algo.family`` (``conf/algo/<name>.yaml`` names ``<family>_schema``)
 ALGO_CONFIGS: dict[str, type[AlgoConfig]] = {
-    config.family_name(): config for config in (DdpgConfig, SacConfig, PpoConfig, Td3Config)
+    config.family_name(): config for config in (DdpgConfig, SacConfig, PpoConfig, Td3Config, ShacConfig)
 }
 
 

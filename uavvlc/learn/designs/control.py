@@ -3,6 +3,7 @@ the heuristic the rest (:class:`HeuristicControl`)."""
 
 from __future__ import annotations
 
+import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded
 from torchrl.envs import Transform
@@ -47,10 +48,16 @@ class HeuristicControl(Transform):
         return observation_spec
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return tensordict_reset.set(HEURISTIC_ACTION, self.planner.action(tensordict_reset))
+        return tensordict_reset.set(HEURISTIC_ACTION, self.planned(tensordict_reset))
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        return next_tensordict.set(HEURISTIC_ACTION, self.planner.action(next_tensordict))
+        return next_tensordict.set(HEURISTIC_ACTION, self.planned(next_tensordict))
+
+    def planned(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """The heuristic's action for the state: its decision, outside any graph (on the env's
+        differentiable path the gradient reaches the agents' part only, SPEC 8c)."""
+        with torch.no_grad():
+            return self.planner.action(tensordict)
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         agents = tensordict.get(ACTION)

@@ -7,6 +7,8 @@ acts in the env it was trained in.
 
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Compose, EnvBase, TransformedEnv
@@ -77,5 +79,8 @@ def with_control(env: UavVlcEnv, split, design: DesignConfig | None = None):
 def make_env(run, batch_size: int, seed: int | list[int] | None, device: str | None = None):
     """The env a run's agents act in: its scenario, under its partial control [D15] and designs
     (``seed`` a list: a batched run's, one random stream per block of the batch)."""
-    env = UavVlcEnv(run.scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
+    scenario = run.scenario
+    if run.algo.needs_differentiable_env() and not scenario.differentiable:  # the same numbers, in a graph
+        scenario = dataclasses.replace(scenario, differentiable=True)
+    env = UavVlcEnv(scenario, batch_size=batch_size, device=device or run.train.device, seed=seed)
     return with_control(env, control_split(run.control, run.scenario), run.design)

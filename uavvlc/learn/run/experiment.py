@@ -27,7 +27,6 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 from tensordict import TensorDict
-from torchrl.collectors import Collector
 
 from uavvlc.learn.algorithms import NonFiniteLoss, make_algorithm
 from uavvlc.learn.config import RunConfig, control_split, run_frames
@@ -164,14 +163,12 @@ class Experiment:
         remaining = max(1, self.total_frames - self.progress.frame)
         per_batch = self.seeds * self.decisions_per_frame  # the collector counts every seed's decisions
         random_decisions = max(0, self.loop.random_decisions - self.progress.decisions)
-        self.collector = Collector(
-            self.env,
+        self.collector = self.loop.make_collector(
             self.algorithm.collection_policy() if self.jump_start is None else self.jump_start,
             frames_per_batch=per_batch,
             total_frames=remaining * per_batch,
             init_random_frames=self.seeds * random_decisions,
             postproc=AgentDone.from_env(self.env),  # the per-agent episode end the critics' targets read
-            auto_register_policy_transforms=False,
         )
 
     # -- checkpoints ---------------------------------------------------------------------------

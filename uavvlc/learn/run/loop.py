@@ -7,9 +7,9 @@ checkpoint entries (seed by seed). Which kind trains a run is its algorithm's ca
   ``train.updates_per_decision`` owed updates on replayed batches (the DDPG, SAC and TD3 families);
 - :class:`~uavvlc.learn.run.on_policy.OnPolicyLoop`: a rollout of ``algo.rollout_frames`` frames,
   then ``algo.epochs`` passes of minibatches, then dropped (the PPO family);
-- a third kind is room for a family that learns through the physics (SPEC 8c: its actor in the
-  env's graph for a window of frames, collecting and learning in one pass): it needs a
-  differentiable env, and a family that asks for it is refused here until that loop exists.
+- :class:`~uavvlc.learn.run.analytic.AnalyticLoop`: a family that learns through the physics
+  (SPEC 8c; ``needs_differentiable_env``): its collector steps the differentiable env with the
+  actor in the graph, and a window of frames is one actor step, then the critic's passes.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 from tensordict import TensorDictBase
+from torchrl.collectors import Collector
 
 from uavvlc.learn.algorithms import Algorithm
 from uavvlc.learn.run.update import Updater
@@ -37,6 +38,18 @@ class TrainingLoop(ABC):
     @abstractmethod
     def random_decisions(self) -> int:
         """Uniform random decisions (per seed) collected before the policy acts (TorchRL's ``init_random_frames``)."""
+
+    def make_collector(self, policy, frames_per_batch: int, total_frames: int, init_random_frames: int, postproc):
+        """What the run iterates over, a frame ``[S B, K]`` at a time: TorchRL's ``Collector``."""
+        return Collector(
+            self.env,
+            policy,
+            frames_per_batch=frames_per_batch,
+            total_frames=total_frames,
+            init_random_frames=init_random_frames,
+            postproc=postproc,
+            auto_register_policy_transforms=False,
+        )
 
     def collect_demonstrations(self) -> None:
         """Before a fresh run's first frame: anything collected before training (none by default)."""

@@ -3,18 +3,16 @@
 
 from __future__ import annotations
 
-from uavvlc.config import ConfigError
 from uavvlc.learn.algorithms import Algorithm
+from uavvlc.learn.run.analytic import AnalyticLoop
 from uavvlc.learn.run.loop import TrainingLoop
 from uavvlc.learn.run.off_policy import OffPolicyLoop
 from uavvlc.learn.run.on_policy import OnPolicyLoop
 
 
 def make_loop(algorithm: Algorithm, env) -> TrainingLoop:
-    """The loop that trains ``algorithm``: on- or off-policy, by its config's capabilities."""
+    """The loop that trains ``algorithm``: analytic-gradient, on- or off-policy, by its config's capabilities."""
     config = algorithm.algo
     if config.needs_differentiable_env():
-        raise ConfigError(
-            f"algo={config.name}: learns through the physics (SPEC 8c), a loop this version does not have"
-        )
+        return AnalyticLoop(algorithm, env)
     return (OnPolicyLoop if config.on_policy() else OffPolicyLoop)(algorithm, env)

@@ -13,14 +13,17 @@ from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 
 
-def collector_carrier(collector: Collector) -> TensorDictBase:
-    """A copy of the tensordict the collector will step from next."""
+def collector_carrier(collector) -> TensorDictBase:
+    """A copy of the tensordict the collector will step from next (a collector of this project's,
+    such as the analytic loop's, has it as ``carrier``)."""
+    if not isinstance(collector, Collector):
+        return collector.carrier.detach().clone()
     return collector._carrier.clone()
 
 
-def restore_collector_carrier(collector: Collector, carrier: TensorDictBase) -> None:
+def restore_collector_carrier(collector, carrier: TensorDictBase) -> None:
     """Make the collector step from ``carrier`` next (entries of a :func:`collector_carrier`; entries
     the collector does not carry, such as the per-agent episode ends of checkpoints written before
     the env kept them at the root only, are left out)."""
-    current = collector._carrier
+    current = collector._carrier if isinstance(collector, Collector) else collector.carrier
     current.update(carrier.select(*current.keys(True, True), strict=False))

@@ -1,0 +1,115 @@
+"""Learning through the physics (SPEC 8c): SHAC (Xu et al. ICLR 2022) and APG (Brax's analytic
+policy gradient, whole episodes), ``algo=shac`` and ``algo=apg``.
+
+Per UAV a deterministic tanh actor (the paper's family's) flies and, under full control, allocates;
+the analytic-gradient loop (:mod:`uavvlc.learn.run.analytic`) rolls the differentiable env
+(``scenario.differentiable``, set for these runs) ``algo.window_frames`` frames with the actor in
+the graph and steps the actor on the window's return (:class:`~.shac_loss.ShacLoss`), its gradient
+clipped to ``algo.max_grad_norm``; then ``algo.critic_iterations`` passes of
+``algo.critic_minibatches`` minibatches regress the value critic ``V_f(o_f)`` on TD(lambda)
+targets (``train.gamma``, ``algo.lmbda``) of the window, and the target critic follows
+(``algo.target_tau``). APG is the same with a window of the whole episode: its critic is never
+read (no state follows an episode's last). The env's surrogate gradients (``scenario.surrogate``)
+stand in at the model's steps. Seeds run one after another (``train.seeds``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tensordict import TensorDictBase
+from torchrl.objectives import ValueEstimators
+
+from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
+from uavvlc.learn.algorithms.shac_loss import ShacLoss
+from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
+from uavvlc.learn.config import AlgoConfig, RunConfig
+from uavvlc.learn.config.rules import not_done_by
+from uavvlc.learn.networks.ddpg import make_actor
+from uavvlc.learn.networks.probabilistic import make_v_critic
+
+#: what the analytic-gradient loop does not do (the off-policy designs, the action transforms)
+NOT_DONE = (
+    "design.demonstrations",
+    "design.bc_weight",
+    "design.critic_burn_in",
+    "design.action_penalty",
+    "design.jump_start",
+    "design.relative_features",
+    "train.actor_saturation_penalty",
+)
+
+
+@dataclass
+class ShacConfig(AlgoConfig):
+    """SHAC / APG: the actor through a window of the differentiable env, a value critic for its tail."""
+
+    family: str = "shac"
+    window_frames: int = 10  # h: frames per window (10 decisions each); the episode's T: APG
+    lmbda: float = 0.95  # TD(lambda) of the critic's targets
+    critic_iterations: int = 8  # passes over a window's transitions
+    critic_minibatches: int = 4  # minibatches per pass
+    target_tau: float = 0.2  # target critic <- (1 - tau) target + tau critic, after each window
+    max_grad_norm: float = 1.0  # of the actor's and the critic's gradients
+
+    def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
+        frames = run.scenario.frames_per_episode
+        return [
+            (
+                "algo.window_frames",
+                self.window_frames >= 1 and frames % self.window_frames == 0,
+                f"a divisor of scenario.frames_per_episode={frames} (windows end where episodes do)",
+            ),
+            ("algo.lmbda", 0 <= self.lmbda <= 1, "a number in [0, 1]"),
+            ("algo.critic_iterations", self.critic_iterations >= 1, "an integer >= 1"),
+            ("algo.critic_minibatches", self.critic_minibatches >= 1, "an integer >= 1"),
+            ("algo.target_tau", 0 < self.target_tau <= 1, "a number in (0, 1]"),
+            ("algo.max_grad_norm", self.max_grad_norm > 0, "a number > 0"),
+            ("train.n_step", run.train.n_step == 1, f"1 with algo={self.name} (the window is its horizon)"),
+            ("design.waypoint", run.design.waypoint == "none", f"'none' with algo={self.name} (not in its graph)"),
+            ("design.residual", run.design.residual == "none", f"'none' with algo={self.name} (learns from scratch)"),
+            *not_done_by(self, run, NOT_DONE),
+        ]
+
+    @classmethod
+    def associated_class(cls) -> type[Algorithm]:
+        return ShacFamily
+
+    @classmethod
+    def needs_differentiable_env(cls) -> bool:
+        return True
+
+
+class ShacFamily(Algorithm):
+    """shac and apg; see the module docstring."""
+
+    @classmethod
+    def make_actor(cls, run, env, seeds: int = 1):
+        return make_actor(env, run.train.actor_hidden, joint=False, seeds=seeds)
+
+    def make_loss(self, actor, seeds: int, streams) -> ShacLoss:
+        critic = make_v_critic(self.env, self.hp.local_critic_hidden, False, self.critic_layer_norm, seeds)
+        loss = ShacLoss(actor, critic, gamma=self.hp.gamma)
+        return loss.make_value_estimator(ValueEstimators.TDLambda, gamma=self.hp.gamma, lmbda=self.algo.lmbda)
+
+    def update_stages(self) -> list[UpdateStage]:
+        """The actor's step on a window (first), the critic's on a minibatch of its transitions."""
+        loss, hp, clip = self.loss, self.hp, self.algo.max_grad_norm
+        actor = [{"params": list(loss.actor_network.parameters()), "lr": hp.lr_actor}]
+        critic = [{"params": list(loss.critic_network.parameters()), "lr": hp.lr_critic}]
+        return [
+            UpdateStage(
+                "actor", loss.actor_loss, ("loss_actor",), actor, policy_terms=("loss_actor",), max_grad_norm=clip
+            ),
+            UpdateStage("critic", loss.critic_loss, ("loss_critic",), critic, max_grad_norm=clip),
+        ]
+
+    def target_update(self):
+        return SoftTargetUpdate(self.loss, self.algo.target_tau)
+
+    def collection_policy(self):
+        return self.actor  # deterministic: the users' motion is the randomness a window averages over
+
+    def process_batch(self, data: TensorDictBase) -> TensorDictBase:
+        """A window's transitions ``[B, H]`` with their critic targets (TD(lambda), the target critic)."""
+        return self.loss.value_targets(data)
