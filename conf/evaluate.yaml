@@ -12,6 +12,9 @@ seed: 10000  # held-out scenarios (train.eval_seed's default, far from the train
 envs: 32  # held-out scenarios, one whole episode each (train.final_eval_envs's default)
 device: cpu
 output_dir: null  # null: Hydra's run folder below
+bound: false  # true: the placement bound too (SPEC 8c; a few minutes for 32 scenarios at the search below)
+bound_candidates: 96  # hover placements per scenario and round of the search
+bound_rounds: 8
 
 hydra:
   run:

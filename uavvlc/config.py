@@ -67,7 +67,12 @@ class SurrogateConfig:
 
     kind: str = "sigmoid"  # "sigmoid" or "none" (the exact gradient: zero across every step)
     fov_temperature: float = 0.02  # tau of the field-of-view cut of each link's gain
-    outage_temperature: float = 0.02  # tau of the outage indicator, over each user's best margin to its serving UAVs
+    outage_temperature: float = (
+        0.02  # tau of the outage indicator, over each user's best margin to the UAVs that want it
+    )
+    # the outage's surrogate gradient at every wanted user (true: also at served ones, pushing the
+    # cone's edge away from them, a hedge) or only at users in outage (false: pulling them back)
+    outage_hedge: bool = True
 
 
 @dataclass

@@ -33,6 +33,7 @@ from uavvlc.learn.config import (
 )
 from uavvlc.learn.designs.env import with_control
 from uavvlc.learn.evaluation.episodes import ENV_METRICS, evaluate, load_checkpoint_policy, make_policy
+from uavvlc.learn.evaluation.placement import BoundSearch, placement_bound
 from uavvlc.learn.records.checkpoint import CheckpointError
 from uavvlc.learn.records.run_folder import discard_failed_start
 from uavvlc.policies import CHECKPOINT_PREFIX
@@ -48,6 +49,12 @@ class EvaluateConfig:
     envs: int = 32  # held-out scenarios, one whole episode each (train.final_eval_envs's default)
     device: str = "cpu"
     output_dir: str | None = None  # where evaluation.json goes; null: the Hydra run folder
+    # the placement bound (SPEC 8c, uavvlc/learn/evaluation/placement.py): at the steady window's
+    # frame starts, the policy's reward beside hovering at the heuristic's targets and the best
+    # hover placement a search finds (bound_candidates placements per round, bound_rounds rounds)
+    bound: bool = False
+    bound_candidates: int = 96
+    bound_rounds: int = 8
 
 
 def _register() -> None:
@@ -80,6 +87,10 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
     """
     problems = [f"envs={cfg.envs!r}: allowed an integer >= 1"] if cfg.envs < 1 else []
     problems += [f"seed={cfg.seed!r}: allowed {SEEDS}"] if not 0 <= cfg.seed < MAX_SEED else []
+    problems += (
+        [f"bound_candidates={cfg.bound_candidates!r}: allowed an integer >= 2"] if cfg.bound_candidates < 2 else []
+    )
+    problems += [f"bound_rounds={cfg.bound_rounds!r}: allowed an integer >= 1"] if cfg.bound_rounds < 1 else []
     device = device_problem(str(cfg.device))
     problems += [f"device={cfg.device!r}: {device}"] if device else []
     if problems:
@@ -104,6 +115,10 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
     env = UavVlcEnv(scenario, batch_size=cfg.envs, device=cfg.device, seed=cfg.seed)
     env = with_control(env, control_split(control, scenario), design)
     metrics = evaluate(make_policy(spec, env, seed=cfg.seed), env, cfg.seed)
+    bound = None
+    if cfg.bound:
+        search = BoundSearch(int(cfg.bound_candidates), int(cfg.bound_rounds))
+        bound = placement_bound(make_policy(spec, env, seed=cfg.seed), env, scenario, cfg.seed, search)
     result = {
         "policy": spec,
         "seed": int(cfg.seed),
@@ -115,6 +130,8 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
         "control": {"motion": control.motion, "allocation": control.allocation},
         "metrics": metrics,
     }
+    if bound is not None:
+        result["placement_bound"] = bound
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluation.json").write_text(json.dumps(result, indent=2))
@@ -134,7 +151,28 @@ def format_table(result: dict) -> str:
         episode = f"{m[name]:.4f} ± {m[name + '_sd']:.4f}"
         steady = f"{m['steady_' + name]:.4f} ± {m['steady_' + name + '_sd']:.4f}"
         lines.append(f"| {name} | {episode} | {steady} |")
+    if "placement_bound" in result:
+        lines += bound_lines(result["placement_bound"])
     return "\n".join(lines)
+
+
+def bound_lines(bound: dict) -> list[str]:
+    """The placement bound's table: team reward of one decision at the steady frames' starts."""
+    names = {
+        "policy_at_instants": "the policy, where its UAVs are",
+        "hover_at_heuristic_targets": "hovering at the heuristic's targets",
+        "best_hover": f"the best hover placement found ({bound['candidates']} x {bound['rounds']} search)",
+        "best_hover_minus_policy": "best hover placement - the policy",
+    }
+    lines = [
+        "",
+        f"placement bound at the first decision of each of the {bound['instants']} steady frames "
+        f"(the heuristic allocating the hover placements); mean ± 95% interval over the scenarios",
+        "| | team reward |",
+        "|---|---|",
+    ]
+    lines += [f"| {text} | {bound[key]['mean']:+.4f} ± {bound[key]['ci95']:.4f} |" for key, text in names.items()]
+    return lines
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="evaluate")

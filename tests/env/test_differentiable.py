@@ -247,3 +247,22 @@ def test_the_observations_gradient_is_the_finite_differences(layout):
     exact = autograd_of(features, q)
     assert exact.abs().min() > 0
     torch.testing.assert_close(exact, finite_difference(features, q), rtol=1e-5, atol=1e-9)
+
+
+def test_without_the_hedge_the_outage_surrogate_acts_only_at_users_in_outage():
+    """``surrogate.outage_hedge=false``: at a served user in view the gradient is the exact one
+    (no push of the cone's edge away from it); at a wanted user out of view it still pulls."""
+    exact_env, start = env_at(*LAYOUTS["near the field-of-view edge"], surrogate={"kind": "none"})
+    no_hedge = {"fov_temperature": 1e-9, "outage_hedge": False}
+    env, _ = env_at(*LAYOUTS["near the field-of-view edge"], surrogate=no_hedge)
+    action = action_of(env, 0.0, 0.5, -0.5)
+    q = start.get(("state", "uav_position"))
+    served = autograd_of(lambda x: step_reward(env, start, action, x), q)
+    exact = autograd_of(lambda x: step_reward(exact_env, start, action, x), q)
+    torch.testing.assert_close(served, exact, rtol=1e-9, atol=1e-15)
+    z = 12.0
+    env, start = env_at([[25.0 + edge_offset(z, 61.0), 25.0, z]], [[25.0, 25.0, 0.0]], surrogate=no_hedge)
+    toward, _, up = autograd_of(lambda x: step_reward(env, start, action, x), start.get(("state", "uav_position")))[
+        0, 0
+    ]
+    assert toward < 0 and up > 0

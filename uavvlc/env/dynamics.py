@@ -19,7 +19,7 @@ from uavvlc.env.channel import gain_of, link_geometry
 from uavvlc.env.kinematics import redraw_user_velocity, uav_slot, user_slot
 from uavvlc.env.layout import BATCH_LAST, batch_first, batch_last, batch_last_shape, float_mask, tracked
 from uavvlc.env.observation import ObservationMap
-from uavvlc.env.rates import interference_penalty, link_state, local_reward, outage_share
+from uavvlc.env.rates import in_outage, interference_penalty, link_state, local_reward, outage_share
 from uavvlc.env.surrogate import Temperatures, soft_outage
 
 INTERFERENCE_KEYS = ("interference_intra", "interference_inter")
@@ -75,10 +75,12 @@ def step(
     association = selection.association  # [F, M, B], 0/1
     power = allocate_power(cfg, layout.power(link_action, dim=-2), association, BATCH_LAST)
     links = link_state(cfg, gains[:S], association, power, BATCH_LAST, served=selection.served)
-    outage = outage_share(cfg, links.link_rate.sum(BATCH_LAST.uav), BATCH_LAST)  # [S, B]
+    user_rate = links.link_rate.sum(BATCH_LAST.uav)  # [S, M, B]
+    outage = outage_share(cfg, user_rate, BATCH_LAST)  # [S, B]
     if tracked(cos_angle):  # the users each UAV wants (a positive preference), served or out of its view
         wanted = float_mask(torch.gt, preference, 0.0)
-        outage = soft_outage(cfg.channel, outage, cos_angle[:S], wanted, BATCH_LAST, temperatures.outage)
+        lost = None if temperatures.outage_hedge else in_outage(cfg, user_rate.detach())
+        outage = soft_outage(cfg.channel, outage, cos_angle[:S], wanted, BATCH_LAST, temperatures.outage, lost)
     outage = slot_mean(outage)  # [B]
     link_rate = slot_mean(links.link_rate)
     reward = local_reward(cfg, link_rate, power, outage, BATCH_LAST)  # [F, B]

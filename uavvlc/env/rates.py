@@ -91,9 +91,14 @@ def _gather(values: torch.Tensor, index: torch.Tensor, dim: int) -> torch.Tensor
     return values.gather(dim, index.expand(common))
 
 
+def in_outage(cfg: ScenarioConfig, user_rate: torch.Tensor) -> torch.Tensor:
+    """0/1 per user ``[..., M]``: below the minimum rate."""
+    return float_mask(torch.lt, user_rate, cfg.min_user_rate)
+
+
 def outage_share(cfg: ScenarioConfig, user_rate: torch.Tensor, dims: LinkDims = LINKS) -> torch.Tensor:
     """Share of users ``[..., M]`` below the minimum rate, ``[...]``."""
-    return float_mask(torch.lt, user_rate, cfg.min_user_rate).mean(dims.entity)
+    return in_outage(cfg, user_rate).mean(dims.entity)
 
 
 def reference_rate(cfg: ScenarioConfig) -> float:

@@ -25,12 +25,13 @@ class Temperatures:
 
     field_of_view: float | None
     outage: float | None
+    outage_hedge: bool = True  # the outage's surrogate at served users too (else at users in outage only)
 
     @classmethod
     def of(cls, surrogate: SurrogateConfig) -> Temperatures:
         if surrogate.kind == "none":
             return cls(None, None)
-        return cls(surrogate.fov_temperature, surrogate.outage_temperature)
+        return cls(surrogate.fov_temperature, surrogate.outage_temperature, surrogate.outage_hedge)
 
 
 def straight_through(exact: torch.Tensor, soft: torch.Tensor) -> torch.Tensor:
@@ -57,6 +58,7 @@ def soft_outage(
     wanted: torch.Tensor,
     dims: LinkDims,
     tau: float | None,
+    in_outage: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The outage share ``outage`` ``[...]`` with the gradient of the share of
     ``sigmoid(-margin_m / tau)``, ``margin_m`` user m's largest field-of-view margin to the UAVs
@@ -67,10 +69,12 @@ def soft_outage(
     at least ``p_min``, and its rate is then above ``R_min`` but at the weakest gains or under
     strong NOMA interference), and leaves it by entering a wanting UAV's; neither has a gradient
     through the rates (an unserved user's link carries no power), the margin has. The forward
-    (the exact share) counts every cause.
+    (the exact share) counts every cause. ``in_outage`` (0/1 per user ``[..., M]``): the gradient
+    only at those users (no hedge at the served ones).
     """
     if tau is None:
         return outage
     margin = torch.where(wanted > 0, view_margin(channel, cos_angle), -1.0).amax(dims.uav)
-    soft = torch.sigmoid(-margin / tau).mean(dims.entity)
+    soft = torch.sigmoid(-margin / tau)
+    soft = (soft if in_outage is None else soft * in_outage).mean(dims.entity)
     return straight_through(outage, soft)

@@ -69,6 +69,14 @@ def test_the_actor_loss_is_minus_the_windows_discounted_team_return_with_the_tar
     assert float(loss.actor_loss(data)["loss_actor"]) == float(got)
 
 
+def test_the_saturation_penalty_is_c_times_the_mean_square_of_the_actors_pre_tanh_outputs():
+    loss, data = shac_loss(0.5), window()
+    data.set(("agents", "param"), torch.full((2, 4, 3, 2), 3.0))
+    assert "loss_saturation" not in loss.actor_loss(data).keys()
+    loss.saturation_penalty = 0.01
+    assert math.isclose(float(loss.actor_loss(data)["loss_saturation"]), 0.01 * 9.0, rel_tol=1e-6)
+
+
 def test_the_critics_targets_are_torchrls_td_lambda_of_the_team_return_by_the_target_critic():
     loss, data = shac_loss(0.5), window(terminated_last=True)
     targets = loss.value_targets(data).get(("agents", "value_target"))  # [B, H, F, 1]
@@ -118,8 +126,16 @@ def test_shac_trains_end_to_end_one_actor_step_a_window(tmp_path):
     assert "train/loss_critic" in header
 
 
-def test_shac_under_partial_control_flies_with_the_heuristic_allocating(tmp_path):
-    summary = train(compose_run(*SHAC, "control.allocation=heuristic", "scenario=L1"), tmp_path)
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["control.allocation=heuristic", "scenario=L1"],
+        ["design.relative_features=true", "train.actor_saturation_penalty=0.01", "algo.exploration=true"],
+    ],
+    ids=["partial-control-L1", "relative-saturation-exploration"],
+)
+def test_shac_trains_under_partial_control_and_its_options(tmp_path, extra):
+    summary = train(compose_run(*SHAC, *extra), tmp_path)
     ends_beside_the_references(summary, tmp_path, "train/loss_actor")
 
 

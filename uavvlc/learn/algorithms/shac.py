@@ -18,9 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
 from torchrl.objectives import ValueEstimators
 
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
+from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
 from uavvlc.learn.algorithms.shac_loss import ShacLoss
 from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
 from uavvlc.learn.config import AlgoConfig, RunConfig
@@ -35,9 +37,8 @@ NOT_DONE = (
     "design.critic_burn_in",
     "design.action_penalty",
     "design.jump_start",
-    "design.relative_features",
-    "train.actor_saturation_penalty",
 )
+ACTOR_TERMS = ("loss_actor", "loss_saturation")  # the second with train.actor_saturation_penalty
 
 
 @dataclass
@@ -51,6 +52,9 @@ class ShacConfig(AlgoConfig):
     critic_minibatches: int = 4  # minibatches per pass
     target_tau: float = 0.2  # target critic <- (1 - tau) target + tau critic, after each window
     max_grad_norm: float = 1.0  # of the actor's and the critic's gradients
+    # TorchRL's Gaussian noise on the windows' actions (train.exploration_sigma_*, annealed), its
+    # gradient the action's (SHAC's actor is stochastic; false: the users' motion is all the noise)
+    exploration: bool = False
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         frames = run.scenario.frames_per_episode
@@ -83,13 +87,19 @@ class ShacConfig(AlgoConfig):
 class ShacFamily(Algorithm):
     """shac and apg; see the module docstring."""
 
+    checkpoint_keys = ("loss", "noise")
+
+    def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
+        super().__init__(run, env, anneal_frames, seeds)
+        self.noise = make_exploration(self.hp, env.full_action_spec_unbatched, anneal_frames)
+
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
         return make_actor(env, run.train.actor_hidden, joint=False, seeds=seeds)
 
     def make_loss(self, actor, seeds: int, streams) -> ShacLoss:
         critic = make_v_critic(self.env, self.hp.local_critic_hidden, False, self.critic_layer_norm, seeds)
-        loss = ShacLoss(actor, critic, gamma=self.hp.gamma)
+        loss = ShacLoss(actor, critic, gamma=self.hp.gamma, saturation_penalty=self.hp.actor_saturation_penalty)
         return loss.make_value_estimator(ValueEstimators.TDLambda, gamma=self.hp.gamma, lmbda=self.algo.lmbda)
 
     def update_stages(self) -> list[UpdateStage]:
@@ -98,9 +108,7 @@ class ShacFamily(Algorithm):
         actor = [{"params": list(loss.actor_network.parameters()), "lr": hp.lr_actor}]
         critic = [{"params": list(loss.critic_network.parameters()), "lr": hp.lr_critic}]
         return [
-            UpdateStage(
-                "actor", loss.actor_loss, ("loss_actor",), actor, policy_terms=("loss_actor",), max_grad_norm=clip
-            ),
+            UpdateStage("actor", loss.actor_loss, ACTOR_TERMS, actor, policy_terms=ACTOR_TERMS, max_grad_norm=clip),
             UpdateStage("critic", loss.critic_loss, ("loss_critic",), critic, max_grad_norm=clip),
         ]
 
@@ -108,7 +116,22 @@ class ShacFamily(Algorithm):
         return SoftTargetUpdate(self.loss, self.algo.target_tau)
 
     def collection_policy(self):
-        return self.actor  # deterministic: the users' motion is the randomness a window averages over
+        if not self.algo.exploration:
+            return self.actor  # deterministic: the users' motion is the randomness a window averages over
+        return TensorDictSequential(self.actor, self.noise)
+
+    def state_dict(self) -> dict:
+        return {"loss": self.loss.state_dict(), "noise": self.noise.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.noise.load_state_dict(state["noise"])
+
+    def frame_done(self, frame: int) -> None:
+        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
+
+    def frame_metrics(self) -> dict[str, float]:
+        return {"exploration_sigma": float(self.noise.sigma)} if self.algo.exploration else {}
 
     def process_batch(self, data: TensorDictBase) -> TensorDictBase:
         """A window's transitions ``[B, H]`` with their critic targets (TD(lambda), the target critic)."""

@@ -36,6 +36,7 @@ class ShacLoss(LossModule):
         """Where the losses read a window (``set_keys`` changes them)."""
 
         observation: NestedKey = ("agents", "observation")
+        param: NestedKey = ("agents", "param")  # the actor's pre-tanh outputs
         reward: NestedKey = ("agents", "reward")  # under "next": the UAVs' local rewards [.., F, 1]
         team_reward: NestedKey = ("agents", "team_reward")  # under "next": their mean, every UAV's
         value: NestedKey = ("agents", "state_value")
@@ -46,11 +47,21 @@ class ShacLoss(LossModule):
     default_keys = _AcceptedKeys
     default_value_estimator = ValueEstimators.TDLambda
 
-    def __init__(self, actor_network: TensorDictModule, critic_network: TensorDictModule, *, gamma: float):
+    def __init__(
+        self,
+        actor_network: TensorDictModule,
+        critic_network: TensorDictModule,
+        *,
+        gamma: float,
+        saturation_penalty: float = 0.0,
+    ):
+        """``saturation_penalty``: ``c`` of ``c * mean(x^2)`` on the actor's pre-tanh outputs over
+        the window (``loss_saturation``; 0: none): a saturated tanh passes almost no gradient."""
         super().__init__()
         self.actor_network, self.critic_network = actor_network, critic_network
         self.target_critic_network = copy.deepcopy(critic_network).requires_grad_(False)
         self.gamma, self.seeds = float(gamma), 1
+        self.saturation_penalty = float(saturation_penalty)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         if self._value_estimator is not None:
@@ -107,7 +118,10 @@ class ShacLoss(LossModule):
         value = self.target_critic_network(last.select(keys.observation).clone()).get(keys.value)  # [B, F, 1]
         alive = 1.0 - last.get(keys.terminated).to(team.dtype).mean((-2, -1))  # [B]
         ret = (team * discounts).sum(-1) + self.gamma**horizon * alive * value.mean((-2, -1))
-        return TensorDict({"loss_actor": -(ret / horizon).mean()}, batch_size=[])
+        out = TensorDict({"loss_actor": -(ret / horizon).mean()}, batch_size=[])
+        if self.saturation_penalty:
+            out["loss_saturation"] = self.saturation_penalty * window.get(keys.param).pow(2).mean()
+        return out
 
     def critic_loss(self, batch: TensorDictBase) -> TensorDict:
         """``loss_critic``: the mean squared error of ``V_f(o_f)`` against the batch's value targets."""
