@@ -139,8 +139,19 @@ def test_shac_trains_under_partial_control_and_its_options(tmp_path, extra):
     ends_beside_the_references(summary, tmp_path, "train/loss_actor")
 
 
-def test_shac_resumed_from_a_windows_end_ends_with_the_uninterrupted_numbers(tmp_path):
-    extra = ["algo=shac", "algo.window_frames=1", "train.checkpoint_every_decisions=120"]
+def test_the_temperatures_anneal_geometrically_toward_the_end_and_then_hold():
+    _, algorithm, env, _ = loop_for(*SHAC, "algo.temperature_end=0.0002", "scenario.surrogate.fov_temperature=0.02")
+    halfway = algorithm.anneal_frames // 2
+    algorithm.frame_done(halfway)
+    expected = 0.02 * (0.0002 / 0.02) ** (halfway / algorithm.anneal_frames)
+    assert math.isclose(env.temperatures.field_of_view, expected, rel_tol=1e-9)
+    algorithm.frame_done(algorithm.anneal_frames + 3)
+    assert math.isclose(env.temperatures.outage, 0.0002, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("anneal", [[], ["algo.temperature_end=0.001"]], ids=["fixed", "annealed"])
+def test_shac_resumed_from_a_windows_end_ends_with_the_uninterrupted_numbers(tmp_path, anneal):
+    extra = ["algo=shac", "algo.window_frames=1", "train.checkpoint_every_decisions=120", *anneal]
     full = train(compose_run(*extra), tmp_path / "full")
     train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)
     last = tmp_path / "part" / "checkpoints" / "last.pt"

@@ -21,6 +21,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.objectives import ValueEstimators
 
+from uavvlc.env.surrogate import Temperatures
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
 from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
 from uavvlc.learn.algorithms.shac_loss import ShacLoss
@@ -55,6 +56,9 @@ class ShacConfig(AlgoConfig):
     # TorchRL's Gaussian noise on the windows' actions (train.exploration_sigma_*, annealed), its
     # gradient the action's (SHAC's actor is stochastic; false: the users' motion is all the noise)
     exploration: bool = False
+    # the env's surrogate temperatures annealed geometrically from scenario.surrogate's toward this
+    # (cosine units) over train.exploration_anneal_fraction of the run, then held; null: not annealed
+    temperature_end: float | None = None
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         frames = run.scenario.frames_per_episode
@@ -69,6 +73,11 @@ class ShacConfig(AlgoConfig):
             ("algo.critic_minibatches", self.critic_minibatches >= 1, "an integer >= 1"),
             ("algo.target_tau", 0 < self.target_tau <= 1, "a number in (0, 1]"),
             ("algo.max_grad_norm", self.max_grad_norm > 0, "a number > 0"),
+            (
+                "algo.temperature_end",
+                self.temperature_end is None or self.temperature_end > 0,
+                "null (not annealed) or a number > 0 (cosine units)",
+            ),
             ("train.n_step", run.train.n_step == 1, f"1 with algo={self.name} (the window is its horizon)"),
             ("design.waypoint", run.design.waypoint == "none", f"'none' with algo={self.name} (not in its graph)"),
             ("design.residual", run.design.residual == "none", f"'none' with algo={self.name} (learns from scratch)"),
@@ -126,12 +135,31 @@ class ShacFamily(Algorithm):
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
         self.noise.load_state_dict(state["noise"])
+        self.anneal_temperatures(int(state["progress"]["frame"]))
 
     def frame_done(self, frame: int) -> None:
         self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
+        self.anneal_temperatures(frame)
+
+    def anneal_temperatures(self, frame: int) -> None:
+        """The training env's surrogate temperatures after ``frame`` frames (``algo.temperature_end``)."""
+        end = self.algo.temperature_end
+        if end is None:
+            return
+        done = min(1.0, frame / self.anneal_frames)
+        start = Temperatures.of(self.run.scenario.surrogate)
+        physics = getattr(self.env, "base_env", self.env)  # under partial control, the env it wraps
+        physics.temperatures = Temperatures(
+            *(None if tau is None else tau * (end / tau) ** done for tau in (start.field_of_view, start.outage)),
+            start.outage_hedge,
+        )
 
     def frame_metrics(self) -> dict[str, float]:
-        return {"exploration_sigma": float(self.noise.sigma)} if self.algo.exploration else {}
+        metrics = {"exploration_sigma": float(self.noise.sigma)} if self.algo.exploration else {}
+        if self.algo.temperature_end is not None:
+            temperatures = getattr(self.env, "base_env", self.env).temperatures
+            metrics |= {"surrogate_outage_temperature": temperatures.outage or 0.0}
+        return metrics
 
     def process_batch(self, data: TensorDictBase) -> TensorDictBase:
         """A window's transitions ``[B, H]`` with their critic targets (TD(lambda), the target critic)."""
