@@ -18,7 +18,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
 from uavvlc.learn.algorithms.ddpg_loss import MultiAgentDDPGLoss
-from uavvlc.learn.algorithms.exploration import GaussianExploration, make_exploration
+from uavvlc.learn.algorithms.exploration import GaussianExploration
 from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
 from uavvlc.learn.config import AlgoConfig, RunConfig
 from uavvlc.learn.config.rules import replay_rules
@@ -136,8 +136,6 @@ def ddpg_stages(loss: MultiAgentDDPGLoss, algo: DdpgConfig, hp, demonstrations=N
 class DdpgFamily(GaussianExploration, Algorithm):
     """The paper's five algorithms; see the module docstring."""
 
-    checkpoint_keys = ("loss", "noise")
-
     def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
         super().__init__(run, env, anneal_frames, seeds)
         design = run.design
@@ -147,8 +145,6 @@ class DdpgFamily(GaussianExploration, Algorithm):
             self.demonstrations = TensorDictReplayBuffer(
                 storage=LazyTensorStorage(max(1, design.demonstrations), device=env.device)
             )
-        spec = env.full_action_spec_unbatched
-        self.noise = make_exploration(self.hp, spec, anneal_frames, generator=self.device_streams)
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
@@ -204,14 +200,10 @@ class DdpgFamily(GaussianExploration, Algorithm):
 
     def state_dict(self) -> dict:
         demonstrations = self.demonstrations
-        return {
-            "loss": self.loss.state_dict(),
-            "demonstrations": None if demonstrations is None else checkpoint.buffer_state(demonstrations),
-            "noise": self.noise.state_dict(),
-        }
+        kept = None if demonstrations is None else checkpoint.buffer_state(demonstrations)
+        return {**super().state_dict(), "demonstrations": kept}
 
     def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
+        super().load_state_dict(state)
         if self.demonstrations is not None:
             checkpoint.load_buffer_state(self.demonstrations, state["demonstrations"])
-        self.noise.load_state_dict(state["noise"])

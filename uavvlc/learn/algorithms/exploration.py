@@ -63,9 +63,24 @@ def annealed_sigma(hp: TrainConfig, frame: int, anneal_frames: int) -> float:
 
 
 class GaussianExploration:
-    """What a family that explores with TorchRL's Gaussian noise (its ``noise``, from
-    :func:`make_exploration`) answers the loop: it collects with its actor plus the noise, anneals the
-    noise's sigma every frame (:func:`annealed_sigma`) and logs it."""
+    """What a family that explores with TorchRL's Gaussian noise answers the loop: its ``noise``
+    (:func:`make_exploration`, each seed's from its stream), in its checkpoint; it collects with its
+    actor plus the noise, anneals the noise's sigma every frame (:func:`annealed_sigma`) and logs it.
+    A mixin before :class:`~uavvlc.learn.algorithms.base.Algorithm` (``class F(GaussianExploration, Algorithm)``)."""
+
+    checkpoint_keys = ("loss", "noise")
+
+    def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
+        super().__init__(run, env, anneal_frames, seeds)
+        spec = env.full_action_spec_unbatched
+        self.noise = make_exploration(self.hp, spec, anneal_frames, generator=self.device_streams)
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "noise": self.noise.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self.noise.load_state_dict(state["noise"])
 
     def collection_policy(self):
         return TensorDictSequential(self.actor, self.noise)

@@ -23,7 +23,7 @@ from torchrl.objectives import ValueEstimators
 
 from uavvlc.env.surrogate import Temperatures
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
-from uavvlc.learn.algorithms.exploration import annealed_sigma, make_exploration
+from uavvlc.learn.algorithms.exploration import GaussianExploration
 from uavvlc.learn.algorithms.shac_loss import ShacLoss
 from uavvlc.learn.algorithms.soft_update import SoftTargetUpdate
 from uavvlc.learn.config import AlgoConfig, RunConfig
@@ -93,14 +93,8 @@ class ShacConfig(AlgoConfig):
         return True
 
 
-class ShacFamily(Algorithm):
+class ShacFamily(GaussianExploration, Algorithm):
     """shac and apg; see the module docstring."""
-
-    checkpoint_keys = ("loss", "noise")
-
-    def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
-        super().__init__(run, env, anneal_frames, seeds)
-        self.noise = make_exploration(self.hp, env.full_action_spec_unbatched, anneal_frames)
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
@@ -129,16 +123,12 @@ class ShacFamily(Algorithm):
             return self.actor  # deterministic: the users' motion is the randomness a window averages over
         return TensorDictSequential(self.actor, self.noise)
 
-    def state_dict(self) -> dict:
-        return {"loss": self.loss.state_dict(), "noise": self.noise.state_dict()}
-
     def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.noise.load_state_dict(state["noise"])
+        super().load_state_dict(state)
         self.anneal_temperatures(int(state["progress"]["frame"]))
 
     def frame_done(self, frame: int) -> None:
-        self.noise.sigma.fill_(annealed_sigma(self.hp, frame, self.anneal_frames))
+        super().frame_done(frame)
         self.anneal_temperatures(frame)
 
     def anneal_temperatures(self, frame: int) -> None:
@@ -155,7 +145,7 @@ class ShacFamily(Algorithm):
         )
 
     def frame_metrics(self) -> dict[str, float]:
-        metrics = {"exploration_sigma": float(self.noise.sigma)} if self.algo.exploration else {}
+        metrics = super().frame_metrics() if self.algo.exploration else {}
         if self.algo.temperature_end is not None:
             temperatures = getattr(self.env, "base_env", self.env).temperatures
             metrics |= {"surrogate_outage_temperature": temperatures.outage or 0.0}

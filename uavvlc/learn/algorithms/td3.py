@@ -19,7 +19,7 @@ from tensordict import TensorDict
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from uavvlc.learn.algorithms.base import Algorithm, UpdateStage
-from uavvlc.learn.algorithms.exploration import GaussianExploration, make_exploration
+from uavvlc.learn.algorithms.exploration import GaussianExploration
 from uavvlc.learn.config import AlgoConfig, RunConfig
 from uavvlc.learn.config.rules import not_done_by, replay_rules
 from uavvlc.learn.networks.ddpg import ACTION, STATE_ACTION_VALUE, make_actor, make_q_value
@@ -69,12 +69,6 @@ class Td3Config(AlgoConfig):
 
 class Td3Family(GaussianExploration, Algorithm):
     """matd3 and itd3; see the module docstring."""
-
-    checkpoint_keys = ("loss", "noise")
-
-    def __init__(self, run, env, anneal_frames: int, seeds: list[int] | None = None):
-        super().__init__(run, env, anneal_frames, seeds)
-        self.noise = make_exploration(self.hp, env.full_action_spec_unbatched, anneal_frames)
 
     @classmethod
     def make_actor(cls, run, env, seeds: int = 1):
@@ -128,10 +122,3 @@ class Td3Family(GaussianExploration, Algorithm):
 
     def target_update(self) -> SoftUpdate:
         return SoftUpdate(self.loss, tau=self.hp.tau)
-
-    def state_dict(self) -> dict:
-        return {"loss": self.loss.state_dict(), "noise": self.noise.state_dict()}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.noise.load_state_dict(state["noise"])
