@@ -53,6 +53,18 @@ def rows(folder):
     return [[line.split(",")[i] for i in keep] for line in lines[1:]]
 
 
+def resumes_exactly(folder, *overrides, frames: int = 3) -> tuple[dict, dict]:
+    """A tiny run, the same stopped after ``frames`` frames and resumed from its ``last.pt``: the
+    resumed run's rows and final evaluation are the uninterrupted one's (asserted); both summaries."""
+    full = train(compose_run(*overrides), folder / "full")
+    train(compose_run(*overrides), folder / "part", stop_after_frames=frames)
+    last = folder / "part" / "checkpoints" / "last.pt"
+    resumed = train(compose_run(f"resume={last}", *overrides), folder / "resumed")
+    assert rows(folder / "resumed") == rows(folder / "full")
+    assert resumed["final_eval"] == full["final_eval"]
+    return full, resumed
+
+
 # TINY with 16-unit layers: the runs of the reliability checks
 TINY_16 = [item.replace("=[32]", "=[16]") for item in TINY]
 

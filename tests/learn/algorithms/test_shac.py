@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.objectives.value.functional import vec_td_lambda_return_estimate
 
-from runs import compose_run, ends_beside_the_references, loop_for, rows
+from runs import compose_run, ends_beside_the_references, loop_for, resumes_exactly
 from uavvlc.config import ConfigError
 from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.train import train
@@ -151,12 +151,7 @@ def test_the_temperatures_anneal_geometrically_toward_the_end_and_then_hold():
 
 @pytest.mark.parametrize("anneal", [[], ["algo.temperature_end=0.001"]], ids=["fixed", "annealed"])
 def test_shac_resumed_from_a_windows_end_ends_with_the_uninterrupted_numbers(tmp_path, anneal):
-    extra = ["algo=shac", "algo.window_frames=1", "train.checkpoint_every_decisions=120", *anneal]
-    full = train(compose_run(*extra), tmp_path / "full")
-    train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)
-    last = tmp_path / "part" / "checkpoints" / "last.pt"
-    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
-    assert rows(tmp_path / "resumed") == rows(tmp_path / "full") and resumed["final_eval"] == full["final_eval"]
+    resumes_exactly(tmp_path, "algo=shac", "algo.window_frames=1", "train.checkpoint_every_decisions=120", *anneal)
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ runs them (the critics every update; the actor and the target networks every ``p
 import pytest
 import torch
 
-from runs import collected, compose_run, ends_beside_the_references, loop_for, rows
+from runs import collected, compose_run, ends_beside_the_references, loop_for, resumes_exactly
 from uavvlc.config import ConfigError
 from uavvlc.train import train
 
@@ -22,12 +22,7 @@ def test_td3_trains_end_to_end(tmp_path, extra):
 
 
 def test_td3_resumes_to_the_numbers_of_an_uninterrupted_run(tmp_path):
-    extra = ["algo=itd3", "train.checkpoint_every_decisions=120"]
-    full = train(compose_run(*extra), tmp_path / "full")
-    train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)
-    last = tmp_path / "part" / "checkpoints" / "last.pt"
-    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
-    assert rows(tmp_path / "resumed") == rows(tmp_path / "full") and resumed["final_eval"] == full["final_eval"]
+    resumes_exactly(tmp_path, "algo=itd3", "train.checkpoint_every_decisions=120")
 
 
 @pytest.mark.parametrize(

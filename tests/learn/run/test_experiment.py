@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from helpers import poison_critic_loss
-from runs import LOSS_COLUMN, NEW, TINY_16, compose_run, ends_beside_the_references, rows, run_cli
+from runs import LOSS_COLUMN, NEW, TINY_16, compose_run, ends_beside_the_references, resumes_exactly, rows, run_cli
 from uavvlc.learn.records import checkpoint
 from uavvlc.train import train
 
@@ -87,13 +87,8 @@ def test_resume_equals_uninterrupted(tmp_path, design):
 @pytest.mark.parametrize("algo", ["masac", "mappo"])
 def test_a_resumed_run_ends_with_the_numbers_of_an_uninterrupted_one(tmp_path, algo):
     extra = [f"algo={algo}", *NEW[algo], "train.checkpoint_every_decisions=120"]
-    full = train(compose_run(*extra), tmp_path / "full")
+    full, _ = resumes_exactly(tmp_path, *extra)  # stopped after frame 3: mid-rollout for mappo
     ends_beside_the_references(full, tmp_path / "full", LOSS_COLUMN["sac" if "sac" in algo else "ppo"])
-    train(compose_run(*extra), tmp_path / "part", stop_after_frames=3)  # mid-rollout for mappo
-    last = tmp_path / "part" / "checkpoints" / "last.pt"
-    resumed = train(compose_run(f"resume={last}", *extra), tmp_path / "resumed")
-    assert rows(tmp_path / "resumed") == rows(tmp_path / "full")
-    assert resumed["final_eval"] == full["final_eval"]
     loaded = [checkpoint.load(tmp_path / d / "checkpoints" / "final.pt")["loss"] for d in ("full", "resumed")]
     assert all(torch.equal(loaded[0][key], loaded[1][key]) for key in loaded[0])
 
