@@ -17,6 +17,14 @@ bound_candidates: 96  # hover placements per scenario and round of the search
 bound_rounds: 8
 
 hydra:
+  help:  # python -m uavvlc.evaluate --help
+    app_name: uavvlc.evaluate
+    header: |
+      python -m uavvlc.evaluate policy=heuristic|ceiling|random|'checkpoint:PATH' [key=value ...]:
+      whole-episode evaluation [D14] on held-out scenarios; bound=true adds the placement bound.
+      Of the groups below only scenario= applies (scenario=L1); its keys: docs/keys.md.
+    footer: |
+      Guides: docs/usage.md ("Evaluation", "The placement bound"), docs/keys.md (the scenario's keys).
   run:
     dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
   sweep:

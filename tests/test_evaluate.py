@@ -104,6 +104,7 @@ def test_cli_evaluates_a_checkpoint_as_training_did_in_the_checkpoints_scenario(
     changed = [*same, "scenario.alpha=1.0"]
     result = evaluate_cli.run_evaluation(compose_evaluate(*changed), tmp_path / "eval2", changed)
     assert (result["scenario"]["num_uavs"], result["scenario"]["alpha"]) == (2, 1.0)
+    assert result["scenario_source"] == "checkpoint, with scenario.alpha=1.0"  # the header says so too
     wrong = [*same, "scenario.num_uavs=3"]
     with pytest.raises(ConfigError, match="trained for num_uavs=2, num_users=4"):
         evaluate_cli.run_evaluation(compose_evaluate(*wrong), tmp_path / "eval3", wrong)

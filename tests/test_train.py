@@ -11,6 +11,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -240,11 +241,56 @@ def test_a_multirun_of_batched_seeds_reads_as_a_seed_sweep(tmp_path):
 
 
 def test_a_failing_job_does_not_stop_the_others(tmp_path):
-    # the others go on, and the sweep's exit status says a job failed
-    folders, done = multirun(tmp_path, "joblib", ["scenario.alpha=0.5,7.0"], status=1)
+    # the others go on, and the sweep's exit status says a job failed (a failure only its start can
+    # find: a config a job would refuse stops the sweep before any starts, tests/learn/run/test_sweep_check.py)
+    missing = "no_such_checkpoint.pt"  # no folder in it: the job's folder name holds the override
+    folders, done = multirun(tmp_path / "sweep", "joblib", [f"resume=null,{missing}"], status=1)
     assert "1 job(s) of the sweep failed" in done.stdout
     assert len(folders) == 2
     ok = [f for f in folders if (f / "summary.json").exists()]
     failed = [f for f in folders if (f / "error.txt").exists()]
     assert len(ok) == 1 and len(failed) == 1
-    assert "scenario.alpha=7.0" in (failed[0] / "error.txt").read_text()
+    assert missing in (failed[0] / "error.txt").read_text()
+
+
+FAST_SMOKE = ("mappo", "ippo", "apg")  # the families whose schedules once refused a tiny budget
+
+
+@pytest.mark.parametrize(
+    "algo",
+    [
+        name if name in FAST_SMOKE else pytest.param(name, marks=pytest.mark.slow)
+        for name in sorted(path.stem for path in (CONF_DIR / "algo").glob("*.yaml"))
+    ],
+)
+def test_train_smoke_is_a_whole_run_of_every_family_in_seconds(tmp_path, algo):
+    """``train=smoke`` (conf/train/smoke.yaml): 10 frames of 4 scenarios, trained and evaluated."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(config_name="config", overrides=["train=smoke", f"algo={algo}", "progress=false"])
+    summary = train(cfg, tmp_path)
+    assert (summary["frames"], summary["decisions"], summary["trained"]) == (10, 400, True)
+    assert summary["final_eval"] is not None and summary["heuristic_policy_eval"] is not None
+
+
+def test_the_end_of_a_run_names_its_folder_its_job_and_what_its_policies_are(capsys):
+    """A sweep's job says which it is on each line; a single run also says what the four policies are."""
+    from uavvlc.learn.records.summary import POLICIES_LEGEND
+    from uavvlc.train import job_done
+
+    evaluation = {"steady_reward": 0.5, "reward": 0.25, "scenarios": 2}
+    summary = {
+        "first_frames_reward": -1.0,
+        "last_frames_reward": -0.5,
+        "final_eval": evaluation,
+        "heuristic_policy_eval": evaluation,
+        "ceiling_policy_eval": evaluation,
+        "random_policy_eval": evaluation,
+        "stopped_by": None,
+        "trained": True,
+    }
+    assert job_done(summary, Path("outputs/run"), "job 3 (algo=masac,seed=1)") == 0.5
+    first, folder = capsys.readouterr().out.splitlines()
+    assert first.startswith("job 3 (algo=masac,seed=1): reward: training first frames -1.0000")
+    assert folder == "job 3 (algo=masac,seed=1): run folder: outputs/run"
+    job_done(summary, Path("outputs/run"))
+    assert capsys.readouterr().out.splitlines()[1:] == [POLICIES_LEGEND, "run folder: outputs/run"]

@@ -67,9 +67,8 @@ class SurrogateConfig:
 
     kind: str = "sigmoid"  # "sigmoid" or "none" (the exact gradient: zero across every step)
     fov_temperature: float = 0.02  # tau of the field-of-view cut of each link's gain
-    outage_temperature: float = (
-        0.02  # tau of the outage indicator, over each user's best margin to the UAVs that want it
-    )
+    # tau of the outage indicator, over each user's best margin to the UAVs that want it
+    outage_temperature: float = 0.02
     # the outage's surrogate gradient at every wanted user (true: also at served ones, pushing the
     # cone's edge away from them, a hedge) or only at users in outage (false: pulling them back)
     outage_hedge: bool = True
@@ -103,19 +102,19 @@ class ScenarioConfig:
     # --- channel (SPEC 3)
     channel: ChannelConfig = field(default_factory=ChannelConfig)
     # --- association and power (SPEC 4)
-    comp: bool = True
+    comp: bool = True  # CoMP: a user served jointly by every UAV that wants it (false: by its nearest)
     max_users_per_uav: int = 3  # J_K
     min_link_power: float = 0.1  # p_min, W
     max_uav_power: float = 12.0  # p_max per UAV, W
     max_total_power: float = 36.0  # W
     # --- rates and rewards (SPEC 5, 6)
     min_user_rate: float = 100.0  # R_min, b/s (0.1 kb/s)
-    alpha: float = 0.8
+    alpha: float = 0.8  # weight of the sum rate against the fairness term in each UAV's reward (SPEC 6)
     outage_penalty: float = 2.0  # kappa [D11] (revision 2; was 1)
     reward_rate_reference: str = "channel"  # R_ref [D13]: the best link's rate, or "paper" (eq. 16 literally)
     global_reward: str = "interference"  # [D12] or "team" (sum of local rewards)
     # --- numerics
-    dtype: str = "float32"
+    dtype: str = "float32"  # the env's float type: float32 or float64
     # --- learning through the physics (SPEC 8c): a step one autograd graph from the action (and
     # a tracked state) to the reward and observation; off, the env detaches the action
     differentiable: bool = False

@@ -103,7 +103,8 @@ def run_evaluation(cfg: EvaluateConfig | DictConfig, output_dir: str | Path, ove
         if set_control:
             raise ConfigError(f"{set_control}: a checkpoint is evaluated under its own control ({run.control})")
         scenario, control, design = scenario_for(cfg, run.scenario, overrides), run.control, run.design
-        source = "checkpoint"
+        changed = [item for item in overrides if item.lstrip("+~").split("=", 1)[0].split(".")[0] == "scenario"]
+        source = "checkpoint" if not changed else f"checkpoint, with {' '.join(changed)}"
     else:
         if set_control and spec != "random":
             raise ConfigError(

@@ -80,6 +80,8 @@ def check(cfg: dict, overrides: list[str]) -> dict:
             problems.append(f"{key}={cfg[key]!r}: allowed an integer >= {low}")
     if not (isinstance(cfg["sound_closure"], int | float) and 0 < cfg["sound_closure"] <= 1):
         problems.append(f"sound_closure={cfg['sound_closure']!r}: allowed a number in (0, 1]")
+    if not (isinstance(cfg["min_gap"], int | float) and not isinstance(cfg["min_gap"], bool) and cfg["min_gap"] >= 0):
+        problems.append(f"min_gap={cfg['min_gap']!r}: allowed a number >= 0")
     fixed = [
         o for o in overrides if o.split("=", 1)[0].lstrip("+~") in ("scenario", "seed", "experiment", "train.seeds")
     ]
@@ -171,8 +173,28 @@ def job_scans(folder: Path, margins: list[float], cache_dir: Path) -> dict[str, 
     return scans
 
 
+def usage() -> str:
+    """``--help``: what the ladder does, its own keys (conf/ladder.yaml, with their comments) and examples."""
+    return (
+        "python -m uavvlc.ladder [rungs=L1,L2] [seeds=3] [any python -m uavvlc.train override ...]\n\n"
+        "Trains one configuration on the learning ladder's rungs [D16] (conf/scenario/L*.yaml) and seeds,\n"
+        "then writes ladder.md and ladder.csv into the sweep folder: per rung and seed the learned policy\n"
+        "beside the ceiling, the heuristic at its best coverage margin and random, with 95% intervals.\n\n"
+        "Its own keys (conf/ladder.yaml); every other key=value goes to the training runs:\n\n"
+        + LADDER_CONFIG.read_text()
+        + "\nExamples:\n"
+        "  python -m uavvlc.ladder rungs=L1 seeds=3 train=smoke      a try in a minute\n"
+        "  python -m uavvlc.ladder rungs=L1,L2 seeds=3 train=standard algo=mappo\n"
+        "  python -m uavvlc.ladder report=multirun/<date>/<time>     the tables again, no training\n"
+        "Training's keys: python -m uavvlc.train --help, docs/keys.md; the ladder: docs/usage.md.\n"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if "-h" in argv or "--help" in argv:
+        print(usage(), end="")
+        return 0
     command = shlex.join(["python", "-m", "uavvlc.ladder", *argv])
     try:
         cfg, overrides = parse(argv)
@@ -192,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         if not folder.is_dir():
             raise SystemExit(f"the ladder's sweep wrote nothing into {folder} (exit status {status})")
     scans = job_scans(folder, cfg["heuristic_margins"], Path(cfg["cache_dir"]))
-    rows = write_tables(folder, scans, command, cfg["sound_closure"])
+    rows = write_tables(folder, scans, command, cfg["sound_closure"], cfg["min_gap"])
     print((folder / "ladder.md").read_text())
     print(f"written: {folder / 'ladder.md'}, {folder / 'ladder.csv'} ({len(rows)} runs)")
     return status

@@ -32,7 +32,7 @@ from uavvlc.learn.records.run_folder import (
     restore_run_files,
     write_text_atomic,
 )
-from uavvlc.learn.records.summary import summary_line
+from uavvlc.learn.records.summary import POLICIES_LEGEND, summary_line
 from uavvlc.learn.run.experiment import Experiment
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
 from uavvlc.learn.seeds.folders import batch_runs, seed_folders, seed_run_files, seed_runs, write_seed_folders
@@ -98,7 +98,7 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
         # Hydra rewrote them for this attempt: the run's own, from the checkpoint (or the run's copy)
         restore_run_files(hydra_dir, saved.get("run_files") or backed_up_run_files(hydra_dir))
         run = resume_config(checkpoint_run_config(saved, f"resume: {run.resume}"), run, overrides)
-    check_logger_available(run.logger.backend)
+    check_logger_available(run.logger.dashboards())
     # whether this machine has the device: here, not in validate_run (checkpoints are read elsewhere too)
     check_device("train.device", run.train.device)
     files = read_run_files(hydra_dir)
@@ -114,7 +114,7 @@ def prepared_experiment(cfg, out: Path, stop_after_frames, overrides, hydra_dir,
 def prepared_batch(run: RunConfig, out: Path, stop_after_frames, hydra_dir, signals) -> Experiment | SeedSequence:
     """A run of several seeds (``train.seeds > 1``), checked (its seed folders too) before anything
     is written: batched, or its seeds one after another where it is not batched (``not_batched``)."""
-    check_logger_available(run.logger.backend)
+    check_logger_available(run.logger.dashboards())
     check_device("train.device", run.train.device)
     runs = seed_runs(run)
     folders = seed_folders(out, runs)
@@ -165,7 +165,8 @@ def main(cfg: DictConfig) -> float | None:
         )
     finally:
         release(output_dir)  # the Hydra callback's claim: nothing of this run writes into the folder after
-    return job_done(summary)
+    job = None if single else f"job {hydra_cfg.job.num} ({hydra_cfg.job.override_dirname or 'no overrides'})"
+    return job_done(summary, output_dir, job)
 
 
 def job_failed(err: BaseException, output_dir: Path, hydra_dir: Path | None, log_name: str, job: int | None):
@@ -194,13 +195,21 @@ def job_failed(err: BaseException, output_dir: Path, hydra_dir: Path | None, log
     return None
 
 
-def job_done(summary: dict) -> float | None:
-    """Print a finished run's summary line (every seed's); the sweeper's objective (None: stopped early)."""
+def job_done(summary: dict, output_dir: Path | None = None, job: str | None = None) -> float | None:
+    """Print a finished run's summary line (every seed's, a sweep's ``job`` named on each), what its
+    four policies are and its run folder; the sweeper's objective (None: stopped early)."""
+    prefix = f"{job}: " if job else ""
     if "runs" in summary:  # a batched run (train.seeds): every seed's line
         for seed, run in zip(summary["seeds"], summary["runs"], strict=True):
-            print(f"seed {seed}: {summary_line(run)}")
+            print(f"{prefix}seed {seed}: {summary_line(run)}")
+        for seed in summary.get("not_started", []):  # seeds run one after another, the sequence ended
+            print(f"{prefix}seed {seed}: not started (its folder says why)")
     else:
-        print(summary_line(summary))
+        print(prefix + summary_line(summary))
+    if summary["final_eval"] is not None and job is None:
+        print(POLICIES_LEGEND)
+    if output_dir is not None:
+        print(f"{prefix}run folder: {output_dir}")
     stopped_by_signal = summary["stopped_by"] in signal.Signals.__members__
     # 128 + N after signal N, so that a shell, or Hydra's basic launcher, runs nothing more; a job
     # under submitit (its own process) returns instead: submitit needs the job's result to finish

@@ -1,7 +1,7 @@
 # APG (Brax's analytic policy gradient): the actor through whole episodes of the differentiable env
-# (window_frames = the default scenario's T; set it to scenario.frames_per_episode for another T).
+# (window_frames null: the scenario's whole episode, scenario.frames_per_episode).
 defaults:
-  - shac_schema
+  - /shac_schema@_here_
   - _self_
 name: apg
-window_frames: 100
+window_frames: null

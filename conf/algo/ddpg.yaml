@@ -1,6 +1,6 @@
 # DDPG: one agent pi(o_1..F) -> a_1..F with one Q(o, a) on the team reward sum_f r_f.
 defaults:
-  - ddpg_schema
+  - /ddpg_schema@_here_
   - _self_
 name: ddpg
 critic: joint

@@ -1,6 +1,6 @@
 # Decentralized MADDPG: Q_f(o_f, a_f) per UAV on r_f, nothing shared.
 defaults:
-  - ddpg_schema
+  - /ddpg_schema@_here_
   - _self_
 name: dec_maddpg
 critic: decentralized

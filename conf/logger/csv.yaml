@@ -1,4 +1,2 @@
-defaults:
-  - logger_schema
-  - _self_
-backend: csv
+# metrics.csv only (always written); logger=[csv,wandb,tensorboard] adds dashboards
+{}

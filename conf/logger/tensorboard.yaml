@@ -1,4 +1,2 @@
-defaults:
-  - logger_schema
-  - _self_
-backend: tensorboard
+# a tensorboard dashboard beside metrics.csv (several: logger=[csv,wandb,tensorboard])
+tensorboard: true

@@ -1,4 +1,2 @@
-defaults:
-  - logger_schema
-  - _self_
-backend: wandb
+# a wandb dashboard beside metrics.csv (several: logger=[csv,wandb,tensorboard])
+wandb: true

@@ -2,5 +2,5 @@
 # field each; docs/model.md says how each is read). Override any on the command line
 # (scenario.alpha=0.5) or in a preset beside this file (paper.yaml).
 defaults:
-  - scenario_schema
+  - /scenario_schema@_here_
   - _self_

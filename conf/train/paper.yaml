@@ -1,7 +1,7 @@
 # SPEC 8: the paper's hyperparameters and its 50,000 decisions (one scenario, one update per decision).
 # It also selects the paper's scenario preset (a decision every slot, one 500-frame episode).
 defaults:
-  - train_schema
+  - /train_schema@_here_
   - override /scenario@_global_.scenario: paper
   - _self_
 total_decisions: 50000

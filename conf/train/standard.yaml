@@ -2,7 +2,7 @@
 # one thread (two runs side by side on 2 cores). Every hyperparameter is written out; the learning
 # ones are the best trial of the search in docs/results/tuning/ (train=quick's too).
 defaults:
-  - train_schema
+  - /train_schema@_here_
   - _self_
 total_decisions: 120000
 num_envs: 8

@@ -38,6 +38,23 @@ def fake_job(folder, rung, seed, learned, ceiling, random):
     (folder / "summary.json").write_text(json.dumps(summary))
 
 
+def test_a_gap_below_min_gap_leaves_the_closure_and_the_verdict_undefined(tmp_path):
+    """A heuristic 0.004 above the ceiling: nothing to close; the verdict says so, never "sound"."""
+    fake_job(tmp_path / "0_a", "L1", 0, learned=(0.003, 0.0), ceiling=(0.0, -0.1), random=(-1.0, -1.1))
+    scan = {0.0: {"steady_reward": 0.004, "reward": 0.1}}
+    rows = ladder_report.write_tables(tmp_path, {"L1": scan}, "python -m uavvlc.ladder", 0.9, min_gap=0.01)
+    assert "steady_closure_ceiling" in rows[0].undefined and "steady_closure_ceiling" not in rows[0].values
+    assert rows[0].values["steady_closure_random"] == pytest.approx(1.003 / 1.004)  # that gap is wide
+    assert ladder_report.sound(rows, 0.9) is None
+    text = (tmp_path / "ladder.md").read_text()
+    assert "all undefined (no ceiling-to-heuristic gap)" in text and "| undefined |" in text
+    assert "all sound" not in text
+    assert "undefined" in (tmp_path / "ladder.csv").read_text().splitlines()[1]
+    # without the rule the same numbers read as 75% closed
+    rows = ladder_report.write_tables(tmp_path, {"L1": scan}, "python -m uavvlc.ladder", 0.7, min_gap=0.0)
+    assert rows[0].values["steady_closure_ceiling"] == pytest.approx(0.75) and ladder_report.sound(rows, 0.7)
+
+
 def test_ladder_table_rows_closures_best_margin_and_verdict(tmp_path):
     fake_job(tmp_path / "0_a", "L1", 0, learned=(0.35, 0.0), ceiling=(0.0, -0.1), random=(-1.0, -1.1))
     fake_job(tmp_path / "1_b", "L1", 1, learned=(0.39, 0.05), ceiling=(0.0, -0.1), random=(-1.0, -1.1))

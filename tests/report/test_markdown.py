@@ -201,18 +201,15 @@ def test_alpha_sweep_report_marks_failed_and_missing(tmp_path):
     assert rows["scenario.alpha=0.5"][5] == "20 (n=1: CI undefined)"
     assert "1 failed (seed 1)" in rows["scenario.alpha=0.5"][2]
     assert "ValueError: synthetic failure" in md
-    # alpha = 1 never started, 0.8 planned but absent, 0.2/0.4/0.6 only in SPEC 10: no numbers
-    missing = [
-        "scenario.alpha=1",
-        "scenario.alpha=0.8 (in multirun.yaml, no job folder)",
-        "scenario.alpha=0.2 (listed in the experiment, not in this sweep)",
-        "scenario.alpha=0.6 (listed in the experiment, not in this sweep)",
-    ]
+    # alpha = 1 never started (a row, no numbers); 0.8 planned but absent, 0.2/0.4/0.6 only in SPEC 10:
+    # named in one line each, not rows of empty cells
+    assert "Not run (in multirun.yaml, no job folder): `scenario.alpha=0.8`." in md
+    assert "Not run (listed in the experiment, not in this sweep): `scenario.alpha=0.2`, " in md
     for table in ("Training final window", "Steady-state eval", "Episode-mean eval"):
         rows = table_rows(md, "alpha_sweep", table)
-        for label in missing:
-            assert rows[label][3:] == ["missing"] * 4, label
-            assert not re.search(r"\d", "".join(rows[label][3:]))
+        assert rows["scenario.alpha=1"][3:] == ["missing"] * 4
+        assert not re.search(r"\d", "".join(rows["scenario.alpha=1"][3:]))
+        assert not any("0.8" in label or "0.2" in label for label in rows)
         assert "1 not started (seed 0)" in rows["scenario.alpha=1"][2]
         if table.startswith("Training"):  # the references are evaluations: not in the training table
             assert not any(k.startswith("*") for k in rows)
@@ -222,12 +219,16 @@ def test_alpha_sweep_report_marks_failed_and_missing(tmp_path):
         assert heuristic and all(r[3:] == ["missing"] * 4 for r in heuristic)
         random_rows = {k: r for k, r in rows.items() if k.startswith("*random")}
         assert random_rows["*random policy (reference, eval) @ scenario.alpha=0*"][3] == "-2 ± 0"
-        assert (
-            random_rows["*random policy (reference, eval) @ scenario.alpha=0.8 (in multirun.yaml, no job folder)*"][3:]
-            == ["missing"] * 4
-        )
     assert "### Claim: The power rises with alpha (E1)." in md
     assert "n = 3 runs, 2 variants" in md
+    # the claims first, the definitions last; the plan's seeds counted, never "?"
+    assert (
+        md.index("## Claims at a glance")
+        < md.index("## E1")
+        < md.index("## All job folders")
+        < md.index("## Definitions")
+    )
+    assert "seed(s)" not in md and "? seed" not in md
     for ext in ("png", "pdf"):
         assert (root / f"e1_alpha_sweep.{ext}").stat().st_size > 1000
     assert "Not drawn: no ok run with `checkpoints/final.pt`." in md

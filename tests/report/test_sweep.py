@@ -114,7 +114,24 @@ DAMAGES = {
     "no_checkpoint": (lambda job: _edit_summary(job, lambda s: s.pop("checkpoint")), "summary.json: no checkpoint"),
     "not_number": (
         lambda job: _edit_summary(job, lambda s: s["final_eval"].update(steady_reward="-1.0")),
-        "summary.json: final_eval holds values that are not numbers (steady_reward)",
+        "summary.json: final_eval holds values that are not finite numbers (steady_reward)",
+    ),
+    # round 4 (issue 41): NaN and Infinity are JSON to Python's reader, not numbers to the report
+    "nan": (
+        lambda job: _edit_summary(job, lambda s: s["final_eval"].update(steady_reward=float("nan"))),
+        "summary.json: final_eval holds values that are not finite numbers (steady_reward)",
+    ),
+    "infinity": (
+        lambda job: _edit_summary(job, lambda s: s["final_eval"].update(reward=float("inf"))),
+        "summary.json: final_eval holds values that are not finite numbers (reward)",
+    ),
+    "trained_string": (
+        lambda job: _edit_summary(job, lambda s: s.update(trained="false")),
+        "summary.json: trained is 'false', not bool",
+    ),
+    "updates_float": (
+        lambda job: _edit_summary(job, lambda s: s.update(updates=float("inf"))),
+        "summary.json: updates is inf, not int",
     ),
     "no_metric": (
         lambda job: _edit_summary(job, lambda s: s["final_eval"].pop("steady_reward")),
@@ -163,3 +180,11 @@ def test_stops_in_the_final_evaluation_and_errors_are_not_ok(tmp_path):
     _edit_summary(job, lambda s: s.update(stopped_by=None, error="non-finite loss: loss_actor is nan"))
     loaded = load_job(job)
     assert loaded.status == "failed" and "loss_actor is nan" in loaded.note and not loaded.final_window
+
+
+def test_a_spread_over_one_scenario_may_be_nan_and_the_job_stays_ok(tmp_path):
+    from uavvlc.report.sweep import load_job
+
+    job = write_job(tmp_path, "w", ["seed=0"], seed=0, experiment=None)
+    _edit_summary(job, lambda s: s["final_eval"].update(reward_sd=float("nan")))
+    assert load_job(job).ok

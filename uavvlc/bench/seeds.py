@@ -4,9 +4,10 @@ For each N of ``--seeds``, in one sitting: the wall time of one ``python -m uavv
 ``train.seeds=N`` (``--batched-threads`` torch threads), and of the N single runs of the same
 seeds, ``--parallel`` at a time on one thread each (two on a 2-core machine: its best for separate
 runs). Every run is its own process, started as a user starts it, so the times include start-up,
-the periodic and final evaluations and the references (a batched run evaluates the references
-once; every run, batched or not, computes its periodic evaluations and references in its worker
-process beside training unless ``train.evaluation_worker=false``). ``--override`` adds training
+the periodic and final evaluations and the references (computed by every run: the cache of
+references is off here; a batched run evaluates the references once; every run, batched or not,
+computes its periodic evaluations and references in its worker process beside training unless
+``train.evaluation_worker=false``). ``--override`` adds training
 overrides to both (e.g. a shorter ``train.total_decisions`` with the same per-frame work),
 ``--separate-override`` to the separate runs only (e.g. ``train.evaluation_worker=false``: separate
 runs two at a time already fill both cores, so a worker beside each only shares them). The table
@@ -51,9 +52,16 @@ def wall_time(commands: list[list[str]], parallel: int) -> float:
 
 def bench_seeds(args: argparse.Namespace) -> None:
     out = Path(args.out or tempfile.mkdtemp(prefix="uavvlc-bench-seeds-"))
-    base = [f"train={args.train}", f"seed={args.seed}", *args.override]
+    # the references computed by every run (none read from the cache): what the figures have measured
+    base = [f"train={args.train}", f"seed={args.seed}", "train.reference_cache=false", *args.override]
     separate_overrides = [*args.override, *args.separate_override]
     own = f" ({' '.join(args.separate_override)})" if args.separate_override else ""
+    print(
+        f"{len(args.seeds)} batched runs and {sum(args.seeds)} separate ones, each as long as a "
+        f"python -m uavvlc.train train={args.train} (train=quick: about 3 minutes on 2 cores, and the "
+        "default --seeds 1 2 5 10 about 1.5 hours; docs/benchmarks.md)",
+        flush=True,
+    )
     print(f"train={args.train} {' '.join(args.override)}; separate runs{own} {args.parallel} at a time, 1 thread each;")
     print(f"the batched run on {args.batched_threads or 'torch default'} threads; run folders under {out}\n")
     print("| seeds N | one process, train.seeds=N (s) | N separate runs (s) | speed-up | s per seed, batched |")

@@ -55,17 +55,23 @@ class Window:
         self.objective().backward()
 
     def saved_bytes(self) -> int:
-        """Bytes autograd keeps for the window's backward (each storage once)."""
+        """Bytes autograd saves for the window's backward (each storage once). Every saved tensor is
+        held until the count is made, so that no storage freed on the way (a branch the objective
+        does not reach) gives its address to another and is counted as one: the count is the same
+        every time, an upper bound of what the graph holds at its end."""
         storages: dict[int, int] = {}
+        held: list[torch.Tensor] = []
 
         def pack(tensor: torch.Tensor) -> torch.Tensor:
             storage = tensor.untyped_storage()
             storages[storage.data_ptr()] = storage.nbytes()
+            held.append(tensor)
             return tensor
 
         with torch.autograd.graph.saved_tensors_hooks(pack, lambda tensor: tensor):
             objective = self.objective()
         del objective
+        held.clear()
         return sum(storages.values())
 
 

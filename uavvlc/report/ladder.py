@@ -52,6 +52,8 @@ class LadderRow:
     values: dict[str, float | None] = field(default_factory=dict)  # "{window}_{policy|closure}"
     margin: float | None = None
     status: str = "ok"
+    # the closures whose gap (heuristic - ceiling, or heuristic - random) is below min_gap: undefined
+    undefined: set[str] = field(default_factory=set)
 
 
 def rung_of(job: Job) -> str | None:
@@ -61,8 +63,9 @@ def rung_of(job: Job) -> str | None:
     return None
 
 
-def job_row(job: Job, rung: str, scan: dict[float, dict]) -> LadderRow:
-    """One rung and seed: the job's learned, ceiling and random, the scan's best heuristic, the closures."""
+def job_row(job: Job, rung: str, scan: dict[float, dict], min_gap: float = 0.0) -> LadderRow:
+    """One rung and seed: the job's learned, ceiling and random, the scan's best heuristic, the
+    closures (undefined where the heuristic is less than ``min_gap`` above the closure's base)."""
     row = LadderRow(rung, job.seed if job.seed is not None else -1, status=job.status)
     margin, heuristic = best_margin(scan)
     row.margin = margin
@@ -76,8 +79,12 @@ def job_row(job: Job, rung: str, scan: dict[float, dict]) -> LadderRow:
     for window, key in WINDOWS.items():
         got = {name: _number(block, key) for name, block in sources.items()}
         row.values |= {f"{window}_{name}": got[name] for name in POLICIES}
-        row.values[f"{window}_closure_ceiling"] = closure(got["learned"], got["ceiling"], got["heuristic"])
-        row.values[f"{window}_closure_random"] = closure(got["learned"], got["random"], got["heuristic"])
+        for name, base in (("closure_ceiling", got["ceiling"]), ("closure_random", got["random"])):
+            gap = None if base is None or got["heuristic"] is None else got["heuristic"] - base
+            if gap is not None and abs(gap) < min_gap:
+                row.undefined.add(f"{window}_{name}")
+                continue
+            row.values[f"{window}_{name}"] = closure(got["learned"], base, got["heuristic"])
     return row
 
 
@@ -86,14 +93,14 @@ def _number(block, key: str) -> float | None:
     return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
 
 
-def read_ladder(sweep: Path, scans: dict[str, dict[float, dict]]) -> list[LadderRow]:
+def read_ladder(sweep: Path, scans: dict[str, dict[float, dict]], min_gap: float = 0.0) -> list[LadderRow]:
     """Rows of every job under ``sweep`` whose rung has a scan, in rung then seed order."""
     rows = []
     for folder in find_job_folders(sweep):
         job = load_job(folder)
         rung = rung_of(job)
         if rung in scans:
-            rows.append(job_row(job, rung, scans[rung]))
+            rows.append(job_row(job, rung, scans[rung], min_gap))
     return sorted(rows, key=lambda row: (row.rung, row.seed))
 
 
@@ -108,7 +115,8 @@ def write_csv(rows: list[LadderRow], path: Path) -> None:
         writer = csv.writer(handle)
         writer.writerow(header)
         for row in rows:
-            writer.writerow([row.rung, row.seed, row.status, row.margin, *(row.values.get(c) for c in columns())])
+            cells = ["undefined" if c in row.undefined else row.values.get(c) for c in columns()]
+            writer.writerow([row.rung, row.seed, row.status, row.margin, *cells])
         for rung, group in _by_rung(rows).items():
             estimates = {c: mean_ci([r.values.get(c) for r in group]) for c in columns()}
             writer.writerow([rung, "mean", "", group[0].margin, *(estimates[c].mean for c in columns())])
@@ -122,13 +130,19 @@ def _by_rung(rows: list[LadderRow]) -> dict[str, list[LadderRow]]:
     return out
 
 
-def sound(group: list[LadderRow], threshold: float) -> bool:
-    """Every seed of the rung closes at least ``threshold`` of the ceiling-to-heuristic gap (steady)."""
+def sound(group: list[LadderRow], threshold: float) -> bool | None:
+    """Every seed of the rung closes at least ``threshold`` of the ceiling-to-heuristic gap (steady);
+    None: undefined, the gap of some seed below ``min_gap`` (nothing to close)."""
+    if any("steady_closure_ceiling" in row.undefined for row in group):
+        return None
     values = [row.values.get("steady_closure_ceiling") for row in group]
     return bool(values) and all(v is not None and v >= threshold for v in values)
 
 
-def markdown(rows: list[LadderRow], command: str, threshold: float) -> str:
+VERDICTS = {True: "sound", False: "not sound", None: "undefined (no ceiling-to-heuristic gap)"}
+
+
+def markdown(rows: list[LadderRow], command: str, threshold: float, min_gap: float = 0.0) -> str:
     lines = [
         "# Learning ladder [D16]",
         "",
@@ -138,7 +152,8 @@ def markdown(rows: list[LadderRow], command: str, threshold: float) -> str:
         "episode's last 10% of frames. Closure from the ceiling = (learned - ceiling) / (heuristic - "
         "ceiling), from random = (learned - random) / (heuristic - random). The heuristic is the best of "
         "its coverage-margin scan on the rung (margin in m). Per rung: mean ± 95% t-interval over seeds; "
-        f"sound = every seed closes at least {threshold:.0%} of the ceiling-to-heuristic gap (steady).",
+        f"sound = every seed closes at least {threshold:.0%} of the ceiling-to-heuristic gap (steady); a "
+        f"closure whose gap is below {min_gap:g} is undefined (nothing to close), and so is the verdict.",
         "",
     ]
     for window in WINDOWS:
@@ -154,7 +169,10 @@ def markdown(rows: list[LadderRow], command: str, threshold: float) -> str:
                 cells = [fmt(v.get(f"{window}_{name}")) for name in POLICIES]
                 cells[2] = f"{cells[2]} ({fmt(row.margin)})"
                 learned = cells[0] if row.status == "ok" else f"{row.status}"
-                closures = [_pct(v.get(f"{window}_{name}")) for name in CLOSURES]
+                closures = [
+                    "undefined" if f"{window}_{name}" in row.undefined else _pct(v.get(f"{window}_{name}"))
+                    for name in CLOSURES
+                ]
                 lines.append(f"| {rung} | {row.seed} | {learned} | " + " | ".join(cells[1:] + closures) + " |")
             lines.append(_summary_line(rung, group, window, threshold))
         lines.append("")
@@ -163,9 +181,12 @@ def markdown(rows: list[LadderRow], command: str, threshold: float) -> str:
 
 def _summary_line(rung: str, group: list[LadderRow], window: str, threshold: float) -> str:
     est = {c: mean_ci([r.values.get(f"{window}_{c}") for r in group]) for c in (*POLICIES, *CLOSURES)}
-    verdict = ("sound" if sound(group, threshold) else "not sound") if window == "steady" else ""
+    verdict = VERDICTS[sound(group, threshold)] if window == "steady" else ""
     cells = [fmt_estimate(est[name]) for name in POLICIES]
-    closures = [_pct_estimate(est[name]) for name in CLOSURES]
+    closures = [
+        "undefined" if any(f"{window}_{name}" in r.undefined for r in group) else _pct_estimate(est[name])
+        for name in CLOSURES
+    ]
     return f"| **{rung}** | all {verdict} | " + " | ".join(cells + closures) + " |"
 
 
@@ -181,9 +202,11 @@ def _pct_estimate(est) -> str:
     return f"{100 * est.mean:.0f}% ± {100 * est.half_width:.0f}"
 
 
-def write_tables(sweep: Path, scans: dict[str, dict[float, dict]], command: str, threshold: float) -> list[LadderRow]:
+def write_tables(
+    sweep: Path, scans: dict[str, dict[float, dict]], command: str, threshold: float, min_gap: float = 0.0
+) -> list[LadderRow]:
     """``ladder.md`` and ``ladder.csv`` in ``sweep``; returns the rows."""
-    rows = read_ladder(sweep, scans)
+    rows = read_ladder(sweep, scans, min_gap)
     write_csv(rows, sweep / "ladder.csv")
-    (sweep / "ladder.md").write_text(markdown(rows, command, threshold))
+    (sweep / "ladder.md").write_text(markdown(rows, command, threshold, min_gap))
     return rows

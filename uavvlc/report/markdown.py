@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from uavvlc.report.aggregate import aggregate_lines, export
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, PairwiseClaim
 from uavvlc.report.figures import TRAJECTORY_DECISIONS, experiment_figures, figure_trajectories, rollout_trajectories
 from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
@@ -460,15 +461,20 @@ def build_report(
     md.append(f"Folder `{root}`: {len(sweep.jobs)} job folder(s); " + _status_counts(sweep.jobs) + ".")
     if sweep.plan:
         planned = len(sweep.plan.variants) if sweep.plan.variants is not None else "?"
-        seeds = len(sweep.plan.seeds) if sweep.plan.seeds else "?"
-        md.append(f"Planned in multirun.yaml: {planned} variant(s) x {seeds} seed(s).")
-    md += ["", DEFINITIONS]
+        md.append(f"Planned in multirun.yaml: {planned} variant(s) x {_planned_seeds(sweep)}.")
+    md.append("The claims first, then each experiment's tables and figures; the definitions at the end.")
+    md.append("")
 
-    all_verdicts = []
+    sections, all_verdicts = [], []
     for name, variants in sweep.variants.items():
         section, verdicts = _experiment_section(name, variants, sweep, root)
-        md += section
+        sections += section
         all_verdicts += verdicts
+    if all_verdicts:  # what a reader came for, first
+        md += ["## Claims at a glance", "", "| experiment | claim | verdict |", "|---|---|---|"]
+        md += [f"| {e} | {t} | **{v}** |" for e, t, v in all_verdicts]
+        md.append("")
+    md += sections
 
     if sweep.unidentified:
         md += ["## Job folders whose variant is unknown", ""]
@@ -477,14 +483,27 @@ def build_report(
         md.append("")
 
     md += _trajectory_section(sweep, root, trajectory, trajectory_frames, trajectory_run)
-    if all_verdicts:
-        md += ["## Claims at a glance", "", "| experiment | claim | verdict |", "|---|---|---|"]
-        md += [f"| {e} | {t} | **{v}** |" for e, t, v in all_verdicts]
-        md.append("")
     md += _runs_table(sweep, root)
+    md += [DEFINITIONS]
     out = root / "report.md"
     out.write_text("\n".join(md) + "\n")
     return out
+
+
+def _planned_seeds(sweep: Sweep) -> str:
+    """The plan's seeds, or (seeds run in one job, ``train.seeds``) the distinct seeds of its jobs."""
+    seeds = sweep.plan.seeds or sorted({j.seed for j in sweep.jobs if j.seed is not None})
+    return f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''}" if seeds else "no seed known"
+
+
+def _not_swept_line(variants: list[Variant]) -> list[str]:
+    """The variants without any job folder, in one line (not as rows of empty cells)."""
+    by_origin: dict[str, list[str]] = {}
+    for variant in (v for v in variants if not v.jobs):
+        bare = Variant(variant.key, variant.experiment, common=variant.common)  # its label without the origin
+        by_origin.setdefault(variant.origin, []).append(f"`{bare.label}`")
+    lines = [f"Not run ({origin}): {', '.join(names)}." for origin, names in by_origin.items()]
+    return [*lines, ""] if lines else []
 
 
 def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: Path) -> tuple[list[str], list]:
@@ -499,10 +518,13 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
     budget = _budget_line(variants)
     if budget:
         md += [budget, ""]
+    md += _not_swept_line(variants)
+    swept = [v for v in variants if v.jobs]
     for source, title in SOURCES.items():
         md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
-        md += _table(variants, source, sweep.plan)
+        md += _table(swept, source, sweep.plan)
         md.append("")
+    md += aggregate_lines(swept)
     md += _repeated_seed_lines(variants, root)
     bad = [j for v in variants for j in v.jobs if not j.ok]
     if bad:
@@ -607,11 +629,16 @@ def main(argv: list[str] | None = None) -> None:
         help=f"frames of E7's rollout (default: one episode, at most {TRAJECTORY_DECISIONS} decisions)",
     )
     parser.add_argument("--trajectory-run", type=Path, default=None, help="E7's run folder or checkpoint")
+    parser.add_argument(
+        "--export", action="store_true", help="also write rliable_scores.json: the runs' scores as rliable reads them"
+    )
     args = parser.parse_args(argv)
     try:
         path = build_report(args.sweep, not args.no_trajectory, args.trajectory_frames, args.trajectory_run)
     except FileNotFoundError as err:
         raise SystemExit(str(err)) from None
+    if args.export:
+        print(f"wrote {export(read_sweep(args.sweep), args.sweep / 'rliable_scores.json')}")
     text = path.read_text()
     figures = sorted(p.name for p in path.parent.glob("*.png") if f"]({p.name})" in text)
     print(f"wrote {path} and {len(figures)} figure(s) (PNG and PDF): {', '.join(figures)}")

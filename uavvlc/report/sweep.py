@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uavvlc.learn.compose.run_config import RESUME_TRAIN_KEYS
+from uavvlc.learn.records.summary import NOT_STARTED
 from uavvlc.learn.seeds.folders import batch_runs
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, typed
 from uavvlc.report.overrides import canon, expand_sweep_value, parse_override
@@ -65,7 +67,17 @@ GENERIC = "generic"
 
 # override keys that do not make a variant: the replicate, the experiment itself, the budget
 # preset, Hydra's own settings (hydra.*, hydra/launcher=...), and settings without effect on results
-IGNORED_OVERRIDES = ("seed", "experiment", "budget", "progress", "resume", "train.threads", "train.seeds")
+# what does not make another variant: the seeds, and how a run is shown and run, never its numbers
+# (the keys a resume may change, uavvlc.learn.compose.run_config.RESUME_TRAIN_KEYS)
+IGNORED_OVERRIDES = (
+    "seed",
+    "experiment",
+    "budget",
+    "progress",
+    "resume",
+    "train.seeds",
+    *(f"train.{key}" for key in RESUME_TRAIN_KEYS),
+)
 
 
 IGNORED_PREFIXES = ("hydra", "budget.", "logger")
@@ -271,6 +283,17 @@ def _read_identity(job: Job, path: Path) -> list[str]:
 
 # what the report reads in summary.json (the references are optional: older runs lack some)
 SUMMARY_KEYS = {"frames": (int,), "checkpoint": (str, type(None)), "final_eval": (dict, type(None))}
+# the keys it reads where a summary has them, and their types (a JSON "false" string is not false)
+OPTIONAL_KEYS = {
+    "trained": (bool,),
+    "updates": (int,),
+    "policy_updates": (int,),
+    "decisions": (int,),
+    "stopped_by": (str, type(None)),
+    "error": (str, type(None)),
+    "first_frames_reward": (int, float, type(None)),
+    "last_frames_reward": (int, float, type(None)),
+}
 EVAL_BLOCKS = ("final_eval", *REFERENCES.values())
 
 
@@ -288,11 +311,19 @@ def read_summary(path: Path) -> dict:
     for key, kinds in SUMMARY_KEYS.items():
         if isinstance(summary[key], bool) or not isinstance(summary[key], kinds):
             raise MalformedFile(f"summary.json: {key} is {summary[key]!r}")
+    for key, kinds in OPTIONAL_KEYS.items():
+        value = summary.get(key)
+        if key in summary and (not isinstance(value, kinds) or (bool not in kinds and isinstance(value, bool))):
+            raise MalformedFile(f"summary.json: {key} is {value!r}, not {' or '.join(k.__name__ for k in kinds)}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise MalformedFile(f"summary.json: {key} is {value!r}, not a finite number")
     for block in (b for b in EVAL_BLOCKS if summary.get(b) is not None):
         values = summary[block]
-        bad = [k for k, v in values.items() if not _is_number(v)] if isinstance(values, dict) else [block]
+        bad = [k for k, v in values.items() if not _is_value(k, v)] if isinstance(values, dict) else [block]
         if bad:
-            raise MalformedFile(f"summary.json: {block} holds values that are not numbers ({', '.join(bad[:3])})")
+            raise MalformedFile(
+                f"summary.json: {block} holds values that are not finite numbers ({', '.join(bad[:3])})"
+            )
     return summary
 
 
@@ -300,9 +331,18 @@ def _is_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _is_value(key: str, value) -> bool:
+    """An evaluation's value: a finite number (a spread over one scenario, ``*_sd``, may be NaN)."""
+    if not _is_number(value):
+        return False
+    return math.isfinite(value) or (key.endswith("_sd") and math.isnan(value))
+
+
 def _read_results(job: Job, path: Path) -> None:
     if not (path / "summary.json").exists():
         job.note = _failure_note(path)
+        if (path / NOT_STARTED).exists():
+            job.status = "not started"
         return
     try:
         summary = read_summary(path / "summary.json")
@@ -326,6 +366,9 @@ def _read_results(job: Job, path: Path) -> None:
 
 
 def _failure_note(path: Path) -> str:
+    not_started = path / NOT_STARTED
+    if not_started.exists():
+        return f"{NOT_STARTED}: {not_started.read_text(errors='replace').strip()}"
     error = path / "error.txt"
     if not error.exists():
         return "no summary.json (failed, killed, or still running)"
@@ -346,7 +389,7 @@ def _status_of(summary: dict, curves: dict, config: dict | None) -> tuple[str, s
             return "incomplete", f"stopped by {stop} during the final evaluation ({summary['checkpoint']} is whole)"
         raise MalformedFile("summary.json: final_eval is null in a run that was not stopped")
     if summary.get("trained") is False or summary.get("updates") == 0:  # its evaluation is not a learner's
-        return "untrained", "0 updates: its final evaluation is of the policy as initialized"
+        return "untrained", "no update of its policy: its final evaluation is of the policy as initialized"
     # the primary metric, which every table, claim and the ladder read (a run's other metrics may
     # be absent: each table then counts the runs that have it)
     needed = [key for key in ("reward", "steady_reward") if key not in summary["final_eval"]]
@@ -511,17 +554,18 @@ def read_sweep(root: Path) -> Sweep:
     if sweep_experiment is None:
         named = {j.experiment for j in jobs if j.experiment}
         sweep_experiment = named.pop() if len(named) == 1 else None
+    unnamed = root.resolve().name or "unnamed"  # no experiment named: the sweep's (or the run's) folder
     groups: dict[tuple[str, tuple], Variant] = {}
     unidentified = []
     for job in jobs:
         if job.key is None:
             unidentified.append(job)
             continue
-        experiment = job.experiment or sweep_experiment or "unnamed"
+        experiment = job.experiment or sweep_experiment or unnamed
         variant = groups.setdefault((experiment, job.key), Variant(job.key, experiment))
         variant.jobs.append(job)
     if plan and plan.variants is not None:
-        experiment = sweep_experiment or "unnamed"
+        experiment = sweep_experiment or unnamed
         for key in plan.variants:
             if (experiment, key) not in groups and not any(k == key for _, k in groups):
                 groups[(experiment, key)] = Variant(key, experiment, origin="in multirun.yaml, no job folder")

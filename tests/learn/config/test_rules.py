@@ -37,8 +37,16 @@ def test_what_a_family_does_not_do_is_refused_naming_the_key(tmp_path, overrides
         ),
         (["train.total_decisions=20", "train.init_random_decisions=41"], "train.init_random_decisions=41: allowed"),
         (["train.updates_per_decision=0.001"], "train.updates_per_decision=0.001: allowed a number giving at least"),
-        (["design.critic_burn_in=28"], "design.critic_burn_in=28: allowed fewer than the run's 28 updates"),
+        (
+            ["design.critic_burn_in=28"],
+            "design.critic_burn_in=28: allowed small enough that the policy is stepped at least once in the run's "
+            "28 updates (it is stepped at update 30",
+        ),
         (["algo=masac", "train.batch_size=400"], "train.batch_size=400: allowed at most the 320 decisions"),
+        (  # round 4: under symmetric sampling the demonstrations do not fill the learner's replay
+            ["design.demonstrations=400", "design.symmetric_sampling=true", "train.batch_size=400"],
+            "train.batch_size=400: allowed at most the 320 decisions the run collects",
+        ),
     ],
 )
 def test_a_run_that_cannot_train_is_refused_at_start_naming_the_keys(tmp_path, monkeypatch, overrides, message):

@@ -63,3 +63,26 @@ def test_pending_steps_survive_a_checkpoint():
     again = NStepReturns(3, GAMMA)
     again.load_state_dict(nstep.state_dict())
     torch.testing.assert_close(again(frames(2, 4, set(), start=4)), nstep(frames(2, 4, set(), start=4)))
+
+
+def test_windows_longer_than_a_batch_wait_for_the_next_batches():
+    """n = 5 over batches of 2 steps (train.n_step > scenario.decisions_per_frame, round 4 of issue 41:
+    a KeyError on steps_to_next_obs): no window ends in the first two batches, each batch after ends
+    two, by hand across them."""
+    n, done_at = 5, {6}
+    nstep = NStepReturns(n, GAMMA)
+    outs = [nstep(frames(2, 2, done_at, start=2 * b)) for b in range(5)]  # steps 0..9
+    assert [out.shape[1] for out in outs] == [0, 0, 2, 2, 2]
+    assert outs[0][STEPS].shape == (2, 0, 1) and outs[0][AGENT_STEPS].shape == (2, 0, 2, 1)
+    for out, starts in zip(outs[2:], ([0, 1], [2, 3], [4, 5]), strict=True):
+        for i, t in enumerate(starts):
+            total, m = expected(t, n, done_at)
+            assert out["next", "agents", "reward"][0, i, 0, 0] == total and out[STEPS][0, i, 0] == m
+
+
+def test_a_run_whose_n_step_exceeds_a_frames_decisions_trains(tmp_path):
+    from runs import compose_run
+    from uavvlc.train import train
+
+    summary = train(compose_run("train.n_step=12"), tmp_path)  # 10 decisions a frame
+    assert summary["trained"] and summary["updates"] > 0 and summary["final_eval"] is not None

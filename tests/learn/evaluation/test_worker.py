@@ -47,8 +47,8 @@ class BegunWorker(EvaluationWorker):
 
     delivered: list = []
 
-    def __init__(self, run, seeds=1):
-        super().__init__(run, seeds)
+    def __init__(self, run, seeds=1, references=True):
+        super().__init__(run, seeds, references)
         assert self.wait_until_begun(120), self.failure
 
     def _file(self, message):
@@ -82,12 +82,14 @@ def test_the_workers_numbers_are_the_inline_ones(seeds, control):
     "batch", [pytest.param([], marks=pytest.mark.slow), ["train.seeds=2"]], ids=["single", "batched"]
 )
 def test_a_run_with_the_worker_is_the_run_without(tmp_path, monkeypatch, batch):
-    inline = train(compose_run(*batch, "train.evaluation_worker=false"), tmp_path / "inline")
+    # the cache of references off: the beside run must take them from its worker, not from this run
+    no_cache = "train.reference_cache=false"
+    inline = train(compose_run(*batch, "train.evaluation_worker=false", no_cache), tmp_path / "inline")
     monkeypatch.setattr(experiment, "EvaluationWorker", BegunWorker)
     BegunWorker.delivered, inline_calls = [], []
     original = rows_module.periodic_evaluation
     monkeypatch.setattr(rows_module, "periodic_evaluation", lambda *a: inline_calls.append(1) or original(*a))
-    beside = train(compose_run(*batch), tmp_path / "beside")
+    beside = train(compose_run(*batch, no_cache), tmp_path / "beside")
     # every periodic evaluation (frames 4 and 8) and the references came from the worker, and the
     # run computed none itself (the last one too: its row is written before the worker is closed)
     assert BegunWorker.delivered.count("policy") == 2 and "references" in BegunWorker.delivered

@@ -114,3 +114,28 @@ def test_a_full_disk_ends_with_a_summary_or_a_line_naming_the_paths(tmp_path, mo
     assert "the last whole checkpoint" in message and "\n" not in message
     assert not (tmp_path / "b" / "summary.json").exists()
     assert checkpoint.load(tmp_path / "b" / "checkpoints" / "last.pt")["progress"]["frame"] == 4
+
+
+def test_checkpoint_keep_keeps_the_newest_periodic_checkpoints_by_frame(tmp_path):
+    """TINY checkpoints every 2 frames (160 decisions of 4 x 10 x ... : frames 4 and 8 here)."""
+    from runs import compose_run
+
+    train(compose_run("train.checkpoint_every_decisions=80", "train.checkpoint_keep=2"), tmp_path)
+    kept = sorted(p.name for p in (tmp_path / "checkpoints").glob("frame_*.pt"))
+    assert kept == ["frame_0000006.pt", "frame_0000008.pt"]  # every 2 frames: 2, 4, 6, 8; the newest two
+    assert checkpoint.load(tmp_path / "checkpoints" / kept[0])["progress"]["frame"] == 6
+    assert checkpoint.load(tmp_path / "checkpoints" / kept[1])["progress"]["frame"] == 8
+
+
+def test_checkpoint_replay_false_leaves_the_buffer_out_and_still_resumes(tmp_path, capsys):
+    from runs import compose_run
+
+    train(compose_run(), tmp_path / "whole", stop_after_frames=4)
+    train(compose_run("train.checkpoint_replay=false"), tmp_path / "light", stop_after_frames=4)
+    whole, light = (tmp_path / name / "checkpoints" / "last.pt" for name in ("whole", "light"))
+    assert checkpoint.load(light)["buffer"] == {"left_out": True}
+    assert checkpoint.load(whole)["buffer"]["length"] == 160  # what the light one left out
+    assert light.stat().st_size < whole.stat().st_size
+    summary = train(compose_run("train.checkpoint_replay=false", f"resume={light}"), tmp_path / "light")
+    assert summary["frames"] == 8 and summary["final_eval"] is not None
+    assert "the checkpoint has no replay buffer" in capsys.readouterr().out

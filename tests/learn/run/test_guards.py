@@ -12,7 +12,7 @@ import time
 import pytest
 import torch
 
-from runs import TINY_16, compose_run, compose_run_16, run_cli
+from runs import QUICK, TINY_16, compose_run, compose_run_16, run_cli
 from uavvlc.learn.records import checkpoint
 from uavvlc.learn.run.guards import NonFiniteWeights, StopSignals
 from uavvlc.train import train
@@ -171,3 +171,98 @@ def test_last_good_holds_finite_weights_when_an_update_poisons_them(tmp_path, mo
     assert good["progress"]["frame"] == 4
     last = checkpoint.load(tmp_path / "checkpoints" / "last.pt")  # never overwritten with poisoned weights
     assert all(torch.isfinite(v).all() for v in last["loss"].values() if v.is_floating_point())
+
+
+def test_a_signal_in_a_sequence_of_seeds_stops_the_sweep_with_its_exit_status(tmp_path):
+    """Round 4 (issue 41): ``-m algo=matd3,itd3 train.seeds=3`` (TD3 runs its seeds one after another),
+    SIGINT while job 0's seed 1 trains: seed 1 stops with its checkpoint, seed 2 says it never started,
+    the sweep launches no more jobs and exits 130 naming the stopped job."""
+    longer = [item for item in QUICK if not item.startswith("train.total_decisions")] + ["train.total_decisions=1200"]
+    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra.sweep.dir={tmp_path}", *longer]
+    command += ["algo=matd3,itd3", "train.seeds=3"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and not any(tmp_path.glob("0_*/seed1/metrics.csv")):
+        time.sleep(0.1)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=240)
+    assert process.returncode == 128 + signal.SIGINT, output[-3000:]
+    jobs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert len(jobs) == 1 and jobs[0].startswith("0_"), jobs  # job 1 (itd3) never started
+    job = tmp_path / jobs[0]
+    assert json.loads((job / "seed0" / "summary.json").read_text())["stopped_by"] is None
+    assert json.loads((job / "seed1" / "summary.json").read_text())["stopped_by"] == "SIGINT"
+    assert "seed 2 was not started" in (job / "seed2" / "not_started.txt").read_text()
+    assert not (job / "seed2" / "summary.json").exists() and "seed 2: not started" in output
+    from uavvlc.report.sweep import load_job
+
+    assert load_job(job / "seed2").status == "not started"
+
+
+@pytest.mark.parametrize("signals", [1, 2], ids=["one_signal", "two_signals"])
+def test_signals_while_the_run_waits_for_its_last_evaluations_leave_every_row_and_a_summary(
+    tmp_path, monkeypatch, capsys, signals
+):
+    """Round 4 (issue 41): the run's last wait (the worker's periodic evaluations of the held rows,
+    after the final evaluation) made long; one SIGINT, or two, in it: every row written (the
+    waiting ones without their evaluation), a summary saying the signal(s), exit status 130, and the
+    line naming the checkpoint that finishes them."""
+    import uavvlc.learn.run.experiment as trainer
+    from uavvlc.learn.evaluation.worker import EvaluationWorker
+
+    class SlowAtTheEnd(EvaluationWorker):
+        """The real worker, begun before the run goes on, whose last periodic evaluation never comes."""
+
+        def __init__(self, *args):
+            super().__init__(*args)
+            assert self.wait_until_begun(120), self.failure
+
+        def policy(self, key, wait, should_stop=None):
+            if not wait:
+                return super().policy(key, wait, should_stop)
+            assert should_stop is not None, "the run waits with no way for a signal to stop it"
+            for _ in range(signals):  # the first stops the wait; a second exits at once
+                signal.raise_signal(signal.SIGINT)
+            return self._collect(lambda: None, wait, should_stop)  # waits until should_stop says stop
+
+    monkeypatch.setattr(trainer, "EvaluationWorker", SlowAtTheEnd)
+    config = compose_run("train.eval_every_decisions=320")  # one periodic evaluation: the last frame's
+    if signals == 1:
+        summary = train(config, tmp_path)
+        assert summary["stopped_by"] == "SIGINT" and summary["final_eval"] is not None
+    else:
+        with pytest.raises(SystemExit) as exited:
+            train(config, tmp_path)
+        assert exited.value.code == 128 + signal.SIGINT
+        summary = json.loads((tmp_path / "summary.json").read_text())
+        assert summary["stopped_by"] == "SIGINT, then SIGINT" and summary["final_eval"] is not None
+    assert summary["frames"] == 8 and len((tmp_path / "metrics.csv").read_text().splitlines()) == 1 + 8
+    out = capsys.readouterr().out
+    assert "periodic evaluations of frame(s) 8: their rows are written without them; resume=" in out
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_run_stopped_within_a_frames_updates_resumes_owing_the_rest(tmp_path, monkeypatch):
+    """What docs/reliability.md says of a mid-frame stop (round 4): the resumed run does the updates
+    the stopped frame still owed (with the next frame's, after collecting it), so it ends with the
+    uninterrupted run's frames and updates; its numbers are not bit for bit that run's."""
+    from uavvlc.learn.run.update import Updater
+
+    overrides = ("train.updates_per_decision=1",)  # 40 updates a frame
+    full = train(compose_run_16(*overrides), tmp_path / "full")
+    original, calls = Updater.update, {"n": 0}
+
+    def update_then_signal(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            signal.raise_signal(signal.SIGTERM)
+        return original(self, batch)
+
+    monkeypatch.setattr(Updater, "update", update_then_signal)
+    train(compose_run_16(*overrides), tmp_path / "part")
+    monkeypatch.undo()
+    last = tmp_path / "part" / "checkpoints" / "last.pt"
+    before = checkpoint.load(last)["progress"]["update_time_s"]
+    resumed = train(compose_run_16(*overrides, f"resume={last}"), tmp_path / "part")
+    assert (resumed["frames"], resumed["updates"]) == (full["frames"], full["updates"])
+    assert resumed["update_time_s"] > before > 0  # the time in updates goes on counting over a resume

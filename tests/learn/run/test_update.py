@@ -123,7 +123,8 @@ def test_seed_k_of_a_batched_algorithm_follows_its_single_run(case):
         assert_states(batched.seed_state_dict(k)["loss"], single.loss.state_dict(), exact, "loss")
         optimizers, expected = updater.seed_state_dict(k), single_updater.state_dict()
         assert optimizers["updates"] == expected["updates"] == UPDATES
-        for name in expected.keys() - {"updates"}:
+        assert optimizers["policy_updates"] == expected["policy_updates"]
+        for name in expected.keys() - {"updates", "policy_updates"}:
             assert optimizers[name]["param_groups"] == expected[name]["param_groups"], name
             for index, state in expected[name]["state"].items():
                 assert_states(optimizers[name]["state"][index], state, exact, f"{name}[{index}]")
@@ -205,3 +206,40 @@ def deterministic_actions_on(algorithm, batch) -> torch.Tensor:
 
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         return algorithm.actor(batch.select(("agents", "observation")).clone()).get(ACTION)
+
+
+@pytest.mark.parametrize("algo", ["algo=modified", "algo=matd3", "algo=isac"], ids=["ddpg", "td3", "sac"])
+def test_policy_updates_count_the_updates_that_stepped_the_policy(algo):
+    """With a burn-in of 3 and a policy delay d (2 for modified and matd3, 1 for SAC), the policy is
+    first stepped at update d * ceil(4 / d): 4 for every family here; then every d-th."""
+    loop, algorithm, env = loop_algorithm_env(algo, "design.critic_burn_in=3")
+    loop.store(collected(algorithm, env))
+    loop.update(3)
+    assert (loop.updates, loop.policy_updates) == (3, 0)
+    loop.update(1)
+    assert (loop.updates, loop.policy_updates) == (4, 1)
+    loop.update(4)
+    every = algorithm.run.algo.policy_every()
+    assert loop.policy_updates == 1 + 4 // every
+    state = loop.updater.state_dict()
+    assert state["policy_updates"] == loop.policy_updates
+    loop.updater.load_state_dict({**state, "policy_updates": 0})
+    assert loop.policy_updates == 0
+
+
+def test_a_burn_in_whose_policy_delay_leaves_no_policy_step_is_refused_at_start():
+    """Issue 41's case: 25 updates, a burn-in of 24 and a policy delay of 2: the actor would first step at update 26."""
+    from uavvlc.config import ConfigError
+    from uavvlc.learn.compose import to_run_config
+
+    def composed(burn_in):
+        tiny = ["train.total_decisions=160", "train.init_random_decisions=40", "train.num_envs=2"]
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+            cfg = compose(
+                config_name="config", overrides=["algo=modified_team", f"design.critic_burn_in={burn_in}", *tiny]
+            )
+        return to_run_config(cfg)
+
+    with pytest.raises(ConfigError, match="design.critic_burn_in=24: allowed small enough .* stepped at update 26"):
+        composed(24)
+    assert composed(23).design.critic_burn_in == 23  # stepped at update 24 of 25

@@ -47,7 +47,10 @@ class DdpgConfig(AlgoConfig):
     # critic with TD3 targets, a test of its overestimation (docs/results/tuning/)
     twin_local_critic: bool = False
     target_noise: float = 0.2  # target-policy smoothing of the twin critics' targets
-    target_noise_clip: float = 0.5
+    target_noise_clip: float = 0.5  # the smoothing noise's clip
+
+    def policy_every(self) -> int:
+        return self.policy_delay
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         return [

@@ -35,12 +35,12 @@ class PpoConfig(OnPolicyConfig):
 
     family: str = "ppo"
     centralised_critic: bool = MISSING  # mappo: V_f(o_1..F); ippo: V_f(o_f)
-    clip_epsilon: float = 0.2
+    clip_epsilon: float = 0.2  # the clip of the probability ratio
     lmbda: float = 0.9  # GAE's lambda
-    entropy_coef: float = 1.0e-4
-    critic_coef: float = 1.0
-    normalize_advantage: bool = False
-    max_grad_norm: float = 1.0
+    entropy_coef: float = 1.0e-4  # weight of the entropy bonus
+    critic_coef: float = 1.0  # weight of the value loss
+    normalize_advantage: bool = False  # advantages standardized per minibatch
+    max_grad_norm: float = 1.0  # each seed's gradient clipped to this norm every minibatch
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         return [

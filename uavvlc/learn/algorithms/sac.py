@@ -37,11 +37,11 @@ class SacConfig(AlgoConfig):
 
     family: str = "sac"
     centralised_critic: bool = MISSING  # masac: Q_f(o_1..F, a_1..F); isac: Q_f(o_f, a_f)
-    num_qvalue_nets: int = 2
-    alpha_init: float = 1.0
-    lr_alpha: float = 3.0e-4
-    target_entropy: float | None = None
-    fixed_alpha: bool = False
+    num_qvalue_nets: int = 2  # critics per agent; the target is their minimum
+    alpha_init: float = 1.0  # the entropy temperature at the start
+    lr_alpha: float = 3.0e-4  # Adam's step size of log(alpha)
+    target_entropy: float | None = None  # null: minus the agents' action dimension (TorchRL's auto)
+    fixed_alpha: bool = False  # true: alpha held at alpha_init
     max_grad_norm: float = 1.0  # each seed's gradient clipped to this norm every update (TorchRL's sota script)
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:

@@ -47,7 +47,8 @@ class ShacConfig(AlgoConfig):
     """SHAC / APG: the actor through a window of the differentiable env, a value critic for its tail."""
 
     family: str = "shac"
-    window_frames: int = 10  # h: frames per window (10 decisions each); the episode's T: APG
+    # h: frames per window (10 decisions each); null: the whole episode (scenario.frames_per_episode), APG
+    window_frames: int | None = 10
     lmbda: float = 0.95  # TD(lambda) of the critic's targets
     critic_iterations: int = 8  # passes over a window's transitions
     critic_minibatches: int = 4  # minibatches per pass
@@ -60,13 +61,18 @@ class ShacConfig(AlgoConfig):
     # (cosine units) over train.exploration_anneal_fraction of the run, then held; null: not annealed
     temperature_end: float | None = None
 
+    def window(self, frames_per_episode: int) -> int:
+        """The frames of one window: ``window_frames``, or the episode's."""
+        return frames_per_episode if self.window_frames is None else self.window_frames
+
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         frames = run.scenario.frames_per_episode
         return [
             (
                 "algo.window_frames",
-                self.window_frames >= 1 and frames % self.window_frames == 0,
-                f"a divisor of scenario.frames_per_episode={frames} (windows end where episodes do)",
+                self.window_frames is None or (self.window_frames >= 1 and frames % self.window_frames == 0),
+                f"null (the episode) or a divisor of scenario.frames_per_episode={frames} (windows end where "
+                "episodes do)",
             ),
             ("algo.lmbda", 0 <= self.lmbda <= 1, "a number in [0, 1]"),
             ("algo.critic_iterations", self.critic_iterations >= 1, "an integer >= 1"),

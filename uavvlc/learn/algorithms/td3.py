@@ -33,10 +33,13 @@ class Td3Config(AlgoConfig):
 
     family: str = "td3"
     centralised_critic: bool = MISSING  # matd3: Q_f(o_1..F, a_1..F); itd3: Q_f(o_f, a_f)
-    num_qvalue_nets: int = 2
+    num_qvalue_nets: int = 2  # critics per agent; the target is their minimum
     policy_delay: int = 2  # the actor and the targets change every d critic updates
     policy_noise: float = 0.2  # target-policy smoothing
-    noise_clip: float = 0.5
+    noise_clip: float = 0.5  # the smoothing noise's clip
+
+    def policy_every(self) -> int:
+        return self.policy_delay
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         return [

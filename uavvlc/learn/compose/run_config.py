@@ -18,7 +18,7 @@ def to_run_config(cfg: DictConfig | RunConfig | dict) -> RunConfig:
     if isinstance(cfg, RunConfig):
         run = cfg
     else:
-        node = frames_to_decisions(OmegaConf.create(OmegaConf.to_container(OmegaConf.create(cfg))))
+        node = logger_choice(frames_to_decisions(OmegaConf.create(OmegaConf.to_container(OmegaConf.create(cfg)))))
         schema = algo_schema(node)
         unknown = unknown_keys(node, _schema(schema))
         if unknown:
@@ -48,6 +48,22 @@ def frames_to_decisions(node: DictConfig) -> DictConfig:
     for old, new in FRAME_PERIODS.items():
         if old in train:
             train[new] = train.pop(old) * num_envs * per_frame
+    return node
+
+
+def logger_choice(node: DictConfig) -> DictConfig:
+    """A config stored when a run had one logger (``logger.backend``, a checkpoint's, a run folder's):
+    its dashboard switched on (``csv``: none)."""
+    logger = node.get("logger") or {}
+    if "backend" in logger:
+        backend = logger.pop("backend")
+        if backend not in ("csv", "wandb", "tensorboard"):
+            raise ConfigError(
+                f"logger.backend={backend!r}: allowed csv, wandb or tensorboard (today's config: "
+                "logger=csv, logger=wandb, logger=tensorboard or several, logger=[csv,wandb,tensorboard])"
+            )
+        if backend != "csv":
+            logger[backend] = True
     return node
 
 
@@ -87,7 +103,8 @@ def unknown_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> list
 
 
 # what a resume may change on the command line: how the run is shown and run, never its numbers
-RESUME_ALLOWED = ("resume", "progress", "train.threads", "train.evaluation_worker", "logger.")
+RESUME_TRAIN_KEYS = ("threads", "evaluation_worker", "reference_cache", "checkpoint_keep", "checkpoint_replay")
+RESUME_ALLOWED = ("resume", "progress", *(f"train.{key}" for key in RESUME_TRAIN_KEYS), "logger.")
 
 
 def resume_config(saved_config: dict | RunConfig, run: RunConfig, overrides: list[str] | None) -> RunConfig:
@@ -113,8 +130,9 @@ def resume_config(saved_config: dict | RunConfig, run: RunConfig, overrides: lis
         )
     for key in ("progress", "resume"):
         setattr(checkpoint_run, key, getattr(run, key))
-    checkpoint_run.train.threads, checkpoint_run.logger = run.train.threads, run.logger
-    checkpoint_run.train.evaluation_worker = run.train.evaluation_worker
+    checkpoint_run.logger = run.logger
+    for key in RESUME_TRAIN_KEYS:
+        setattr(checkpoint_run.train, key, getattr(run.train, key))
     return checkpoint_run
 
 

@@ -6,7 +6,6 @@ sits above the algorithms (``uavvlc.learn.compose``)."""
 
 from uavvlc.learn.config.checks import (
     DEVICES,
-    LOGGERS,
     MAX_SEED,
     MAX_UPDATES_PER_DECISION,
     POSITIVE_TRAIN_INTEGERS,
@@ -36,7 +35,6 @@ __all__ = [
     "ALGORITHMS",
     "CONF_DIR",
     "DEVICES",
-    "LOGGERS",
     "MAX_SEED",
     "MAX_UPDATES_PER_DECISION",
     "POSITIVE_TRAIN_INTEGERS",

@@ -28,7 +28,6 @@ POSITIVE_TRAIN_INTEGERS = (
     "checkpoint_every_decisions",
 )
 MAX_UPDATES_PER_DECISION = 64  # a frame of 8 scenarios x 10 decisions then owes at most 5,120 updates
-LOGGERS = ("csv", "wandb", "tensorboard")
 MAX_SEED = 2**63  # torch's generators take a signed 64-bit seed
 SEEDS = "an integer in [0, 2**63)"
 
@@ -73,7 +72,7 @@ def not_batched(run: RunConfig) -> list[str]:
     settings = ["design.demonstrations"] if run.design.demonstrations else []
     if not run.algo.batches_seeds():
         settings.append(f"algo={run.algo.name!r}")
-    return settings + ([f"logger.backend={run.logger.backend!r}"] if run.logger.backend != "csv" else [])
+    return settings + [f"logger={name}" for name in run.logger.dashboards()]
 
 
 def _seeds_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
@@ -111,6 +110,7 @@ def _train_rules(hp: TrainConfig) -> list[tuple[str, bool, str]]:
     ]
     return rules + [
         ("train.init_random_decisions", hp.init_random_decisions >= 0, "an integer >= 0"),
+        ("train.checkpoint_keep", hp.checkpoint_keep >= 0, "an integer >= 0 (0: last.pt only)"),
         ("train.eval_seed", 0 <= hp.eval_seed < MAX_SEED, SEEDS),
         ("train.device", device_problem(hp.device, check_available=False) is None, DEVICES),
         ("train.batch_size", hp.batch_size <= hp.buffer_size, f"at most train.buffer_size={hp.buffer_size}"),
@@ -262,6 +262,5 @@ def _residual_rules(design: DesignConfig, control: ControlConfig) -> list[tuple[
 
 def _logger_rules(logger: LoggerConfig) -> list[tuple[str, bool, str]]:
     return [
-        ("logger.backend", logger.backend in LOGGERS, f"one of {list(LOGGERS)}"),
         ("logger.wandb_mode", logger.wandb_mode in ("offline", "online", "disabled"), "offline, online or disabled"),
     ]

@@ -33,7 +33,10 @@ def replay_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
     per_frame = hp.num_envs * run.scenario.decisions_per_frame
     if frames < 1 or not math.isfinite(hp.updates_per_decision):  # refused by those keys' own rules
         return []
-    decisions, demonstrations = frames * per_frame, run.design.demonstrations
+    # the demonstrations fill the learner's replay, but not under symmetric sampling: there they have
+    # a replay of their own, and an update waits for a batch of the learner's own transitions
+    decisions = frames * per_frame
+    demonstrations = 0 if run.design.symmetric_sampling else run.design.demonstrations
     first = max(
         1, math.ceil(hp.init_random_decisions / per_frame), math.ceil((hp.batch_size - demonstrations) / per_frame)
     )
@@ -43,6 +46,9 @@ def replay_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
         f"of train.num_envs={hp.num_envs} x scenario.decisions_per_frame={run.scenario.decisions_per_frame})"
     )
     demos = f" + design.demonstrations={demonstrations}" if demonstrations else ""
+    demos += " (under design.symmetric_sampling the demonstrations are a replay of their own)" * (
+        run.design.symmetric_sampling and run.design.demonstrations > 0
+    )
     trainable = first <= frames
     return [
         (
@@ -62,10 +68,19 @@ def replay_rules(run: RunConfig) -> list[tuple[str, bool, str]]:
         ),
         (
             "design.critic_burn_in",
-            not trainable or updates < 1 or run.design.critic_burn_in < updates,
-            f"fewer than the run's {updates} updates (the actors learn only after the burn-in)",
+            not trainable or updates < 1 or first_policy_update(run) <= updates,
+            f"small enough that the policy is stepped at least once in the run's {updates} updates (it is "
+            f"stepped at update {first_policy_update(run)}: the first after the burn-in that its policy "
+            f"delay of {run.algo.policy_every()} allows)",
         ),
     ]
+
+
+def first_policy_update(run: RunConfig) -> int:
+    """The update (counted from 1) that first steps the policy: the first after ``design.critic_burn_in``
+    whose number is a multiple of the policy delay."""
+    every = max(1, run.algo.policy_every())  # a delay below 1 is refused by its own rule
+    return every * math.ceil((run.design.critic_burn_in + 1) / every)
 
 
 def on_policy_rules(algo: OnPolicyConfig, run: RunConfig) -> list[tuple[str, bool, str]]:

@@ -31,8 +31,8 @@ class AlgoConfig:
     a subclass of this one beside its family's class (``uavvlc/learn/algorithms/<family>.py``),
     which also says what the family can do (the capabilities below, BenchMARL's ``AlgorithmConfig``)."""
 
-    name: str = MISSING
-    family: str = MISSING  # ddpg (the paper's five), sac (masac, isac) or ppo (mappo, ippo)
+    name: str = MISSING  # the algorithm: a file of conf/algo/ (algo=<name>)
+    family: str = MISSING  # the module of uavvlc/learn/algorithms/ that trains it: ddpg, sac, ppo, td3 or shac
 
     def rules(self, run: RunConfig) -> list[tuple[str, bool, str]]:
         """The family's checks of ``run`` as ``(key, ok, allowed)``: its own keys, and the settings
@@ -49,6 +49,10 @@ class AlgoConfig:
     def associated_class(cls) -> type:
         """The family's ``Algorithm`` (BenchMARL's ``associated_class``)."""
         raise NotImplementedError(f"{cls.__name__} is no family's config")
+
+    def policy_every(self) -> int:
+        """The policy is stepped at every this-many-th update (a policy delay; 1: every update)."""
+        return 1
 
     @classmethod
     def on_policy(cls) -> bool:
@@ -91,20 +95,22 @@ class TrainConfig:
     num_envs: int = 8  # B scenarios collected side by side; one collector batch is one frame of each
     init_random_decisions: int = 800  # uniform random actions first, to seed the buffer
     updates_per_decision: float = 0.25  # paper: 1
-    batch_size: int = 64
-    buffer_size: int = 50_000
-    actor_hidden: list[int] = field(default_factory=lambda: [64, 64])
+    batch_size: int = 64  # transitions per update (off-policy); per minibatch (PPO)
+    buffer_size: int = 50_000  # replay buffer capacity, transitions (off-policy families)
+    actor_hidden: list[int] = field(default_factory=lambda: [64, 64])  # hidden widths of each agent's actor MLP
+    # hidden widths of the local critics Q_f (and of the SAC, PPO and SHAC critics)
     local_critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
-    global_critic_hidden: list[int] = field(default_factory=lambda: [128, 64])
-    lr_actor: float = 9e-5  # this and the next three: the best trial of docs/results/tuning/
-    lr_critic: float = 3.4e-4
-    gamma: float = 0.99
+    global_critic_hidden: list[int] = field(default_factory=lambda: [128, 64])  # of the global critics Q_G
+    # Adam's step size of the actors; this and the next three: the best trial of docs/results/tuning/
+    lr_actor: float = 9e-5
+    lr_critic: float = 3.4e-4  # Adam's step size of every critic
+    gamma: float = 0.99  # discount per decision
     # n-step value targets (beyond SPEC 8's one-step ones; 1: the paper's): every backup reaches
     # n decisions ahead (uavvlc/learn/designs/nstep.py)
     n_step: int = 1
-    tau: float = 0.0055
-    exploration_sigma_init: float = 0.32
-    exploration_sigma_end: float = 0.05
+    tau: float = 0.0055  # Polyak factor of the target networks, per update
+    exploration_sigma_init: float = 0.32  # std of the Gaussian action noise at the start (action units)
+    exploration_sigma_end: float = 0.05  # its value after exploration_anneal_fraction of the run
     exploration_anneal_fraction: float = 0.6  # of total_decisions
     # c of c * mean(x^2) on the actors' pre-tanh outputs x, added to the actor loss (beyond SPEC 8;
     # 0: off). Saturated actions pass almost no gradient (docs/results/tuning/)
@@ -116,7 +122,12 @@ class TrainConfig:
     final_eval_envs: int = 32  # held-out scenarios of the final evaluation and the references [D14]
     eval_seed: int = 10_000  # held-out seeds start here, far from the training seeds
     checkpoint_every_decisions: int = 1_600  # decisions (as eval_every_decisions) between periodic checkpoints
-    device: str = "cpu"
+    # the periodic checkpoints also kept as checkpoints/frame_<F>.pt, the newest this many (0: last.pt only)
+    checkpoint_keep: int = 0
+    # false: checkpoints leave the replay buffer out (at budget=standard on E4's 5 UAVs about 450 MB a
+    # seed); they evaluate as any, and a resume from one refills an empty buffer (not the uninterrupted numbers)
+    checkpoint_replay: bool = True
+    device: str = "cpu"  # cpu or cuda (cuda:N); the networks, buffers and envs live there
     # torch threads; 0 leaves torch's default (every core). One: a second thread hardly speeds up
     # this project's small ops, and one leaves a 2-core machine's second core to the evaluation worker
     threads: int = 1
@@ -124,6 +135,10 @@ class TrainConfig:
     # computed in a worker process beside training, on cores of its own (uavvlc/learn/evaluation/worker.py):
     # the same numbers; not started where the run's threads and the worker's outnumber the cores
     evaluation_worker: bool = True
+    # the final evaluation's references read from (and written to) a cache keyed by all they depend
+    # on: the scenario, control, held-out scenarios, device, threads and the code
+    # (uavvlc/learn/evaluation/reference_cache.py; $UAVVLC_CACHE_DIR, else ~/.cache/uavvlc)
+    reference_cache: bool = True
     # independent runs of seeds seed .. seed + seeds - 1 in one process, their envs stepped as one
     # batch and their networks stacked (Experiment.of_seeds, uavvlc/learn/run/experiment.py); one run folder per seed
     seeds: int = 1
@@ -131,9 +146,20 @@ class TrainConfig:
 
 @dataclass
 class LoggerConfig:
-    backend: str = "csv"  # csv (always written), wandb, tensorboard
-    project: str = "uavvlc"
+    """Where a run's rows go: ``metrics.csv`` always, and the dashboards switched on here (``logger=wandb``,
+    ``logger=tensorboard``, or several: ``logger=[csv,wandb,tensorboard]``; docs/usage.md, "Dashboards")."""
+
+    wandb: bool = False  # a wandb run, files under the run folder's wandb/ (wandb sync to upload)
+    tensorboard: bool = False  # a TensorBoard run under the run folder's tensorboard/
+    project: str = "uavvlc"  # the wandb project
+    # at each periodic evaluation a GIF of its first scenario's episode (from above and the side) in the
+    # run folder's videos/ and in the open dashboards (uavvlc/learn/evaluation/video.py)
+    video: bool = False
     wandb_mode: str = "offline"  # offline by default: no network needed
+
+    def dashboards(self) -> list[str]:
+        """The dashboards switched on, in a fixed order."""
+        return [name for name in ("wandb", "tensorboard") if getattr(self, name)]
 
 
 @dataclass
@@ -167,8 +193,8 @@ class DesignConfig:
     # (demonstration_noise) into the replay, and their clean actions in a replay of their own for a
     # behaviour-cloning term bc_weight * mean ||pi(o) - a_demo||^2 in the actor loss
     demonstrations: int = 0
-    demonstration_noise: float = 0.3
-    bc_weight: float = 0.0
+    demonstration_noise: float = 0.3  # std of the Gaussian noise on the executed demonstrations
+    bc_weight: float = 0.0  # the behaviour-cloning term's weight in the actor loss (0: off)
     # TD3+BC's normalised weight (Fujimoto and Gu 2021): the actor's Q term scaled by
     # bc_alpha / mean|Q| (detached), so bc_weight weighs the cloning against a Q term of unit size; null: off
     bc_alpha: float | None = None
@@ -187,7 +213,7 @@ class DesignConfig:
     # what the motion correction changes: "command" (the base's acceleration command, as the
     # allocation's) or "target" (the heuristic's hover target, residual_target_range m a unit, flown by its controller)
     residual_motion: str = "command"
-    residual_target_range: float = 5.0
+    residual_target_range: float = 5.0  # m of the hover target per unit of the correction (residual_motion=target)
     # the safeguards of residual learning (any design, any family that has the term):
     residual_init: float = 0.01  # with a residual: the actors' last layer scaled by this at the start (near 0)
     critic_burn_in: int = 0  # updates of the critics alone, the actors frozen, before the actors learn
@@ -197,8 +223,8 @@ class DesignConfig:
     # episode to none, a step after each episode within jump_start_tolerance of the all-guide one's
     # reward (uavvlc/learn/designs/jump_start.py); evaluations are the learner's alone
     jump_start: bool = False
-    jump_start_stages: int = 5
-    jump_start_tolerance: float = 0.05
+    jump_start_stages: int = 5  # steps from the guide flying the whole episode to none
+    jump_start_tolerance: float = 0.05  # relative drop of the episode's reward that a step may cost
 
 
 @dataclass
@@ -209,10 +235,10 @@ class RunConfig:
     logger: LoggerConfig = MISSING
     control: ControlConfig = field(default_factory=ControlConfig)
     design: DesignConfig = field(default_factory=DesignConfig)
-    seed: int = 0
+    seed: int = 0  # the run's seed: initial weights, exploration, the training scenarios' streams
     experiment: str | None = None  # the conf/experiment/ sweep this run belongs to
     resume: str | None = None  # a checkpoint file to continue from
-    progress: bool = True
+    progress: bool = True  # a progress bar with reward, rate and power
 
 
 def run_frames(run: RunConfig) -> int:

@@ -40,8 +40,8 @@ class NStepReturns(Transform):
         data = tensordict if self.pending is None else torch.cat([self.pending, tensordict], dim=1)
         ready = data.shape[1] - (self.n_steps - 1)  # windows that end within data
         self.pending = data[:, max(ready, 0) :].clone()
-        if ready <= 0:
-            return data[:, :0]
+        if ready <= 0:  # n - 1 > the steps held (n > a frame's decisions): no window ends yet
+            return with_steps(data[:, :0].clone(), data.get(("next", "done"))[:, :0].long())
         out = data[:, :ready].clone()
         dtype = out.get(("next", "agents", "reward")).dtype
         done = data.get(("next", "done")).to(dtype)  # [B, L, 1]
@@ -58,11 +58,7 @@ class NStepReturns(Transform):
         out.set("next", _gather_time(data.get("next"), last))
         for key, value in sums.items():
             out.set(("next", key), value)
-        reward_shape = out.get(("next", "agents", "reward")).shape  # [B, ready, F, 1]
-        steps = steps.long()
-        out.set(STEPS, steps)
-        out.set(AGENT_STEPS, steps.unsqueeze(-2).expand(reward_shape))
-        return out
+        return with_steps(out, steps.long())
 
     def state_dict(self, *args, **kwargs) -> dict:
         return {"pending": None if self.pending is None else self.pending.to_dict()}
@@ -70,6 +66,14 @@ class NStepReturns(Transform):
     def load_state_dict(self, state: dict, *args, **kwargs) -> None:
         pending = state.get("pending")
         self.pending = None if pending is None else TensorDict(pending, batch_size=_time_batch(pending))
+
+
+def with_steps(out: TensorDictBase, steps: torch.Tensor) -> TensorDictBase:
+    """``out`` with its windows' lengths ``steps`` ``[B, L, 1]`` at the root and per agent."""
+    reward_shape = out.get(("next", "agents", "reward")).shape  # [B, L, F, 1]
+    out.set(STEPS, steps)
+    out.set(AGENT_STEPS, steps.unsqueeze(-2).expand(reward_shape))
+    return out
 
 
 def _like(mask: torch.Tensor, value: torch.Tensor) -> torch.Tensor:

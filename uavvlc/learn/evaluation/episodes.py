@@ -71,8 +71,11 @@ def evaluate_seeds(policy, env, seed: int, seeds: int, should_stop: Callable[[],
     ]
 
 
-def episode_steps(policy, env, seed: int, should_stop: Callable[[], bool] | None = None) -> dict[str, torch.Tensor]:
-    """Every metric ``[steps, B]`` of one whole episode of ``policy`` from ``seed`` (see :func:`evaluate`)."""
+def episode_steps(
+    policy, env, seed: int, should_stop: Callable[[], bool] | None = None, observe: Callable | None = None
+) -> dict[str, torch.Tensor]:
+    """Every metric ``[steps, B]`` of one whole episode of ``policy`` from ``seed`` (see :func:`evaluate`);
+    ``observe(step, next)``, if given, sees each step's output (an evaluation video's frames)."""
     steps = env.cfg.decisions_per_episode
     generator_state = torch.get_rng_state()
     torch.manual_seed(seed)  # a policy drawing from torch's generator stays off the training stream
@@ -86,6 +89,8 @@ def episode_steps(policy, env, seed: int, should_stop: Callable[[], bool] | None
                     raise EvaluationStopped(f"stopped at step {step} of {steps}")
                 td = env.step(policy(td)).get("next")
                 outputs.append(td.select(*(key for key, _ in ENV_METRICS.values())))
+                if observe is not None:
+                    observe(step, td)
     finally:
         torch.set_rng_state(generator_state)
     return per_scenario_steps(outputs)

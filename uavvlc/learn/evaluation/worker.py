@@ -108,10 +108,11 @@ class Unfinished(Exception):
 class EvaluationWorker:
     """The worker of a run of ``seeds`` seeds (started at once); a context manager that kills it on exit."""
 
-    def __init__(self, run: RunConfig, seeds: int = 1):
+    def __init__(self, run: RunConfig, seeds: int = 1, references: bool = True):
         # a few kB; the run's torch threads (train.threads=0 leaves them to torch, which a test
-        # process may have set): the worker runs as many, so its sums are the run's
-        config = base64.b64encode(pickle.dumps((run, seeds, torch.get_num_threads()))).decode()
+        # process may have set): the worker runs as many, so its sums are the run's; ``references``:
+        # whether it computes them (not when the run has them from its cache)
+        config = base64.b64encode(pickle.dumps((run, seeds, torch.get_num_threads(), references))).decode()
         self.errors = tempfile.TemporaryFile()  # its stderr: a file, so a chatty worker never blocks
         self.process = subprocess.Popen(
             [*WORKER, config],
@@ -244,14 +245,14 @@ def read_requests(stream, requests: queue.Queue) -> None:
     requests.put(None)
 
 
-def serve(run: RunConfig, seeds: int, requests: queue.Queue, out) -> None:
-    """Send ``("begun",)``; then the references (a policy at a time), and every periodic evaluation
-    as it is asked for (those first), until the requests end."""
+def serve(run: RunConfig, seeds: int, requests: queue.Queue, out, references_owed: bool = True) -> None:
+    """Send ``("begun",)``; then the references (a policy at a time; when ``references_owed``), and
+    every periodic evaluation as it is asked for (those first), until the requests end."""
     split = control_split(run.control, run.scenario)
     references_env, env = reference_env(run), periodic_env(run, seeds)
     actor = make_actor(run, env, seeds=seeds)
     send(out, ("begun",))
-    owed, references = list(REFERENCE_POLICIES), {}
+    owed, references = list(REFERENCE_POLICIES) if references_owed else [], {}
     while True:
         try:
             request = requests.get(block=not owed)
@@ -270,14 +271,14 @@ def serve(run: RunConfig, seeds: int, requests: queue.Queue, out) -> None:
 
 def main() -> None:
     signal.signal(signal.SIGUSR2, signal.SIG_IGN)  # SLURM's warning is the run's to act on
-    run, seeds, threads = pickle.loads(base64.b64decode(sys.argv[1]))
+    run, seeds, threads, references_owed = pickle.loads(base64.b64decode(sys.argv[1]))
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # whatever else prints goes to stderr
     torch.set_num_threads(threads)  # the run's threads: the same sums, the same numbers
     requests: queue.Queue = queue.Queue()
     threading.Thread(target=read_requests, args=(sys.stdin.buffer, requests), daemon=True).start()
     try:
-        serve(run, seeds, requests, out)
+        serve(run, seeds, requests, out, references_owed)
     except Exception as err:  # noqa: BLE001 - any failure goes back to the run, which computes the rest
         send(out, ("error", f"{type(err).__name__}: {err}"))
         raise

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -75,6 +76,18 @@ def load(path: str | Path) -> dict[str, Any]:
     if not isinstance(payload, dict) or "config" not in payload:
         raise CheckpointError(f"{path}: not a uavvlc checkpoint (no run config in it)")
     return payload
+
+
+def copy_atomic(source: Path, target: Path) -> Path:
+    """A copy of the checkpoint ``source`` at ``target``, whole or not at all (as :func:`save_atomic`)."""
+    tmp = target.parent / f".{target.name}.copy.tmp"
+    try:
+        shutil.copyfile(source, tmp)
+        os.replace(tmp, target)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise RecordWriteError.of(target, err) from None
+    return target
 
 
 def buffer_state(buffer) -> dict[str, Any]:

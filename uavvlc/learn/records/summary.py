@@ -4,8 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# in the folder of a seed that a sequence of seeds ended before it began (uavvlc/learn/seeds/sequence.py)
+NOT_STARTED = "not_started.txt"
 # the label of the final evaluation of a run that did no update (never "learned")
-UNTRAINED = "untrained (0 updates: the policy as initialized)"
+UNTRAINED = "untrained (no update of the policy: the policy as initialized)"
+# what the four policies of a run's last line are (the ceiling is read as an upper bound otherwise)
+POLICIES_LEGEND = (
+    "learned: the trained policy; heuristic: the rule-based controller (fly over the users, hover "
+    "at a covering altitude; the bar); ceiling: no trajectory (climb and hover over the centre: the "
+    "score of learning no motion, not an upper bound); random: uniform random actions"
+)
 
 
 def window_mean(rows: list[dict], key: str, first: bool) -> float | None:
@@ -25,17 +33,21 @@ def run_summary(
     timing: dict,
     stopped: str | None,
     error: str | None = None,
+    policy_updates: int | None = None,
 ) -> dict:
     """What ``summary.json`` holds. ``evaluations``: ``final``, ``random``, ``heuristic``, ``ceiling`` (each an
     :func:`uavvlc.learn.evaluation.episodes.evaluate` result, or None when the run stopped early); ``stopped``: the
     signal that stopped it; ``error``: what ended it otherwise (non-finite numbers); ``checkpoint``:
-    the one it leaves (None: none was written)."""
+    the one it leaves (None: none was written); ``policy_updates``: the updates that stepped the
+    policy (None: every update did): "trained" means the evaluated policy was updated at least once."""
     last = rows[-1] if rows else {}
+    policy_updates = last.get("updates", 0) if policy_updates is None else policy_updates
     return {
         "frames": len(rows),
         "decisions": last.get("decisions", 0),
         "updates": last.get("updates", 0),
-        "trained": last.get("updates", 0) > 0,  # false: its final evaluation is of the untrained policy
+        "policy_updates": policy_updates,
+        "trained": policy_updates > 0,  # false: its final evaluation is of the untrained policy
         "first_frames_reward": window_mean(rows, "train/reward", first=True),
         "last_frames_reward": window_mean(rows, "train/reward", first=False),
         "final_eval": evaluations.get("final"),
@@ -92,11 +104,12 @@ def batch_summary(summaries: list[dict], seeds: list[int]) -> dict:
     if all(finals):
         keys = [key for key in finals[0] if all(isinstance(f.get(key), int | float) for f in finals)]
         mean = {key: sum(f[key] for f in finals) / len(finals) for key in keys}
-    first = summaries[0]
+    # how the batch ended: the first seed that did not end done (seeds run one after another stop
+    # at the seed a signal or an error ended, which need not be the first)
     return {
         "seeds": list(seeds),
         "runs": summaries,
         "final_eval": mean,
-        "stopped_by": first["stopped_by"],
-        "error": first["error"],
+        "stopped_by": next((s["stopped_by"] for s in summaries if s["stopped_by"]), None),
+        "error": next((s["error"] for s in summaries if s["error"]), None),
     }

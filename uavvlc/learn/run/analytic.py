@@ -92,7 +92,8 @@ class AnalyticLoop(TrainingLoop):
         return None  # the collector keeps the window, with its graph
 
     def due_updates(self, progress, decisions_per_frame: int) -> int | None:
-        return 1 if progress.frame % self.run.algo.window_frames == 0 else None
+        window = self.run.algo.window(self.run.scenario.frames_per_episode)
+        return 1 if progress.frame % window == 0 else None
 
     def update(self, due: int, should_stop=None) -> tuple[TensorDictBase | None, int]:
         """The window's actor step, then the critic's passes over its transitions."""

@@ -34,10 +34,12 @@ from uavvlc.learn.designs.agent_done import AgentDone
 from uavvlc.learn.designs.env import make_env
 from uavvlc.learn.designs.jump_start import JumpStart
 from uavvlc.learn.evaluation.episodes import EvaluationStopped, evaluate_seeds
+from uavvlc.learn.evaluation.progress import FinalProgress
+from uavvlc.learn.evaluation.reference_cache import cached_references, store_references
 from uavvlc.learn.evaluation.references import reference_evaluations
 from uavvlc.learn.evaluation.worker import EvaluationWorker, Unfinished, available_cores, no_room
 from uavvlc.learn.records import checkpoint
-from uavvlc.learn.records.dashboard import ProgressBar, close_dashboard, make_dashboard
+from uavvlc.learn.records.dashboard import Dashboards, ProgressBar
 from uavvlc.learn.records.metrics import CsvTable, env_metrics
 from uavvlc.learn.records.run_folder import RecordWriteError, write_text_atomic
 from uavvlc.learn.records.summary import run_summary
@@ -46,6 +48,7 @@ from uavvlc.learn.run.loops import make_loop
 from uavvlc.learn.run.members import Members, SeedRun
 from uavvlc.learn.run.rows import FrameRows
 from uavvlc.learn.run.torchrl_adapter import collector_carrier, restore_collector_carrier
+from uavvlc.policies import REFERENCE_POLICIES
 
 
 @dataclass
@@ -56,6 +59,7 @@ class Progress:
     decisions: int = 0
     updates: int = 0
     owed_updates: float = 0.0  # fractional updates carried to the next frame
+    update_time_s: float = 0.0  # seconds spent in updates, over the run's every part (a resume goes on counting)
 
 
 # what a checkpoint must hold for a resume (load_state_dict), beside its algorithm's and loop's entries
@@ -152,11 +156,11 @@ class Experiment:
     def _setup_run_state(self, signals: StopSignals | None) -> None:
         self.signals = signals or StopSignals()  # uavvlc.train's, entered before the run is set up
         self.stopped_by: str | None = None  # a signal's name, or stop_after_frames
-        self.update_time = 0.0
         self.start: float | None = None  # when the training loop started (perf_counter)
         self.resume_state: dict | None = None  # a checkpoint to continue from (load_state_dict)
         self.last_verified: Path | None = None  # the newest checkpoint whose weights were finite (seed 0's)
         self.rows = FrameRows(self.run, self.members, self.eval_env, self.algorithm.actor)
+        self.evaluations: list[dict] = []  # the final evaluation's, once made (a second signal's summary keeps it)
         self.bar = None  # while the loop runs
 
     def _setup_collector(self) -> None:
@@ -232,6 +236,19 @@ class Experiment:
         self.last_verified = self.members[0].last_verified
         return self.out / "checkpoints" / name
 
+    def _keep_periodic(self) -> None:
+        """``train.checkpoint_keep`` > 0: the periodic checkpoint just written also as
+        ``frame_<F>.pt`` in each seed's folder, the newest ``checkpoint_keep`` of them kept."""
+        keep = self.run.train.checkpoint_keep
+        if keep == 0:
+            return
+        for member in self.members:
+            folder = member.out / "checkpoints"
+            kept = folder / f"frame_{self.progress.frame:07d}.pt"
+            checkpoint.copy_atomic(folder / "last.pt", kept)
+            for old in sorted(folder.glob("frame_*.pt"))[:-keep]:
+                old.unlink(missing_ok=True)
+
     def _check_weights(self, when: str) -> None:
         bad = non_finite(self.algorithm.named_weights())
         if not bad:
@@ -265,31 +282,72 @@ class Experiment:
         """
         # the handlers stay through the final evaluation: SLURM's warning can land there too;
         # the evaluations are computed beside training from the start (train.evaluation_worker)
-        with self.signals, self._evaluations_beside_training():
-            try:
-                final = self._train()
-                evaluations = self._final_evaluations(final)
-                # the rows still held, while the worker is there to deliver their evaluations (it
-                # computed them during the final evaluation; after it, the run would redo them)
-                self.rows.write(wait=True)
-            except (NonFiniteLoss, NonFiniteWeights) as err:
-                good = self.out / "checkpoints" / "last_good.pt"
-                self._failure_summary(str(err), good if good.is_file() else None)
+        with self.signals, self._dashboards():
+            with self._evaluations_beside_training():
+                evaluations, final = self._train_and_evaluate()
+            return self._write_summary(evaluations, final)
+
+    def _train_and_evaluate(self) -> tuple[list[dict], Path]:
+        """Training, then the final evaluation; every end but done writes its summary here."""
+        try:
+            final = self._train()
+            self.evaluations = evaluations = self._final_evaluations(final)
+            self._write_held_rows(final)
+            return evaluations, final
+        except (NonFiniteLoss, NonFiniteWeights) as err:
+            good = self.out / "checkpoints" / "last_good.pt"
+            self._failure_summary(str(err), good if good.is_file() else None)
+            raise
+        except RecordWriteError as err:
+            kept = f"{err}; the last whole checkpoint: {self.last_verified or 'none was written'}"
+            raise RecordWriteError(self._failure_summary(kept, self.last_verified)) from None
+        except Exception as err:  # a bug: the summary names it, the traceback follows
+            self._failure_summary(f"{type(err).__name__}: {checkpoint.one_line(err)}", self.last_verified)
+            raise
+        except SystemExit:  # the second signal: out at once, the summary saying so
+            if self.signals.second is None:
                 raise
-            except RecordWriteError as err:
-                kept = f"{err}; the last whole checkpoint: {self.last_verified or 'none was written'}"
-                raise RecordWriteError(self._failure_summary(kept, self.last_verified)) from None
-            except Exception as err:  # a bug: the summary names it, the traceback follows
-                self._failure_summary(f"{type(err).__name__}: {checkpoint.one_line(err)}", self.last_verified)
-                raise
-            except SystemExit:  # the second signal: out at once, the summary saying so
-                if self.signals.second is None:
-                    raise
-                self.stopped_by = f"{self.signals.received}, then {self.signals.second}"
-                print(f"\n{self.stopped_by}: exited at once; the last checkpoint written: {self.last_verified}")
-                self._write_summary([], self.last_verified)
-                raise
-        return self._write_summary(evaluations, final)
+            self.stopped_by = f"{self.signals.received}, then {self.signals.second}"
+            print(f"\n{self.stopped_by}: exited at once; the last checkpoint written: {self.last_verified}")
+            self._unfinished_rows_said(self.last_verified)  # no more waiting
+            self._write_summary(self.evaluations, self.last_verified)
+            raise
+
+    def _write_held_rows(self, final: Path) -> None:
+        """The rows still held, while the worker is there to deliver their evaluations (it computed
+        them during the final evaluation; after it, the run would redo them); a signal while waiting
+        writes them as they are and says how to finish them."""
+        try:
+            self.rows.write(wait=True, should_stop=lambda: self.signals.stop_requested)
+        except EvaluationStopped:
+            self._unfinished_rows_said(final)
+        if self.signals.stop_requested:  # a signal now is the run's end too, said so (never exit 0)
+            self.stopped_by = self.stopped_by or self.signals.received
+
+    def _unfinished_rows_said(self, kept: Path | None) -> None:
+        frames = self.rows.write_unfinished()
+        if frames:
+            print(
+                f"{self.signals.received} while waiting for the periodic evaluations of frame(s) "
+                f"{', '.join(map(str, frames))}: their rows are written without them; resume={kept} computes them"
+            )
+
+    @contextmanager
+    def _dashboards(self):
+        """The run's dashboards, open until its summary is written (a resumed run's new ones first
+        given the checkpoint's rows): every row of ``metrics.csv`` reaches them, whatever ends the run."""
+        resumed_at = None if self.resume_state is None else self.progress.frame
+        dashboards = Dashboards(self.run, self.out, resumed_at)
+        failed = True
+        try:
+            for row in self.table.rows:  # a resumed run's rows so far (none for a new run)
+                dashboards.row(row)
+            self.rows.dashboards = dashboards
+            yield
+            failed = False
+        finally:
+            self.rows.dashboards = None
+            dashboards.close(failed)
 
     @contextmanager
     def _evaluations_beside_training(self):
@@ -302,20 +360,32 @@ class Experiment:
             yield
             return
         try:
-            with EvaluationWorker(self.run, self.seeds) as self.rows.worker:
+            references = cached_references(self.run) is None  # the worker computes them unless cached
+            with EvaluationWorker(self.run, self.seeds, references) as self.rows.worker:
                 self.rows.resubmit()
                 yield
         finally:
             self.rows.worker = None
 
     def _reference_evaluations(self, should_stop) -> dict:
-        """The references (heuristic, ceiling, random): the worker's, else computed here."""
+        """The references (heuristic, ceiling, random): the cache's, the worker's, else computed here."""
+        cached = cached_references(self.run)
+        if cached is not None:
+            return cached
+        references = None
         if self.rows.worker is not None:
             try:
-                return self.rows.worker.reference_results(should_stop)
+                references = self.rows.worker.reference_results(should_stop)
             except Unfinished:
                 pass
-        return reference_evaluations(self.reference_env, self.split, self.run.train.eval_seed, should_stop)
+        if references is None:
+            progress = FinalProgress(self.run, "references (heuristic, ceiling, random)", len(REFERENCE_POLICIES))
+            with progress:
+                references = reference_evaluations(
+                    self.reference_env, self.split, self.run.train.eval_seed, progress.ticking(should_stop)
+                )
+        store_references(self.run, references)
+        return references
 
     def _train(self) -> Path:
         """The loop, to the end or a stop; returns the checkpoint it leaves (final.pt or last.pt)."""
@@ -324,7 +394,6 @@ class Experiment:
         self._setup_collector()
         self._resume_streams()
         remaining = self.total_frames - self.progress.frame
-        self.rows.dashboard = make_dashboard(self.run, self.out)
         self.bar = ProgressBar(self.run.progress, remaining)
         self.start = start = time.perf_counter()
         try:
@@ -335,23 +404,32 @@ class Experiment:
             return self.save("final.pt")
         finally:
             self.collector.shutdown()
-            close_dashboard(self.rows.dashboard, self.run.logger.backend)
             self.bar.close()
-            self.rows.dashboard = self.bar = None
+            self.bar = None
 
     def _write_summary(self, evaluations: list[dict], final: Path | None, error: str | None = None) -> dict:
         """Every seed's ``summary.json`` (whole or not at all); returns a single run's, or the batch's
         (each seed's, and their mean final evaluation)."""
         self.rows.write(wait=True)  # rows still held (an error between checkpoints)
         elapsed = time.perf_counter() - self.start if self.start is not None else 0.0
-        timing = {"elapsed_s": elapsed, "update_time_s": self.update_time}
+        timing = {"elapsed_s": elapsed, "update_time_s": self.progress.update_time_s}
         summaries = []
         for k, member in enumerate(self.members):
             own = evaluations[k] if evaluations else {}
-            summary = run_summary(member.table.rows, own, own_checkpoint(member, final), timing, self.stopped_by, error)
+            summary = run_summary(
+                member.table.rows,
+                own,
+                own_checkpoint(member, final),
+                timing,
+                self.stopped_by,
+                error,
+                self.loop.policy_updates,
+            )
             member.out.mkdir(parents=True, exist_ok=True)
             write_text_atomic(member.out / "summary.json", json.dumps(summary, indent=2))
             summaries.append(summary)
+        if self.rows.dashboards is not None:  # a run with dashboards trains one seed (not_batched)
+            self.rows.dashboards.summary(summaries[0])
         return self.members.summary(summaries)
 
     def _failure_summary(self, error: str, kept: Path | None) -> str:
@@ -415,7 +493,7 @@ class Experiment:
         self.progress.owed_updates += due - done  # stopped by a signal: the rest is still owed
         self.progress.updates = loop.updates
         self._check_weights("after this frame's updates")
-        self.update_time += time.perf_counter() - tic
+        self.progress.update_time_s += time.perf_counter() - tic
         return terms
 
     def _last_good_after_bad_loss(self) -> str:
@@ -451,6 +529,7 @@ class Experiment:
         """A periodic checkpoint when due; whether the run stops here (a signal, or stop_after_frames)."""
         if self._reaches(self.progress.frame, self.run.train.checkpoint_every_decisions):
             self.save("last.pt")
+            self._keep_periodic()
         if self.signals.stop_requested:
             self.stopped_by = self.signals.received
         elif self.stop_after_frames is not None and self.progress.frame >= self.stop_after_frames:
@@ -477,7 +556,8 @@ class Experiment:
             return self.signals.stop_requested
 
         try:
-            learned = evaluate_seeds(actor, env, seed, self.seeds, should_stop)
+            with FinalProgress(self.run, "the learned policy", 1) as progress:
+                learned = evaluate_seeds(actor, env, seed, self.seeds, progress.ticking(should_stop))
             references = self._reference_evaluations(should_stop)
             return [{"final": result} | references for result in learned]
         except EvaluationStopped:

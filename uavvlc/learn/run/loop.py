@@ -35,6 +35,11 @@ class TrainingLoop(ABC):
         return self.updater.updates
 
     @property
+    def policy_updates(self) -> int:
+        """Updates that stepped the policy (fewer than ``updates`` with a critic burn-in or a policy delay)."""
+        return self.updater.policy_updates
+
+    @property
     @abstractmethod
     def random_decisions(self) -> int:
         """Uniform random decisions (per seed) collected before the policy acts (TorchRL's ``init_random_frames``)."""

@@ -26,6 +26,7 @@ class SeedReplay:
     def __init__(self, run, seeds: int, device, keys: list, streams: BlockGenerator):
         hp, design = run.train, run.design
         self.seeds, self.keys, self.streams, self.batch_size = seeds, list(keys), streams, hp.batch_size
+        self.saves_buffer = hp.checkpoint_replay  # false: checkpoints leave the buffer out
         self.nstep = NStepReturns(hp.n_step, hp.gamma) if hp.n_step > 1 else None
         self.buffers = [replay_buffer(hp.buffer_size, device) for _ in range(seeds)]
         # RLPD's symmetric sampling: the demonstrations in a replay of their own, half of every batch
@@ -46,7 +47,7 @@ class SeedReplay:
 
     def extend(self, stored: TensorDictBase) -> None:
         """A frame's transitions, seed k's block into replay k."""
-        if not stored.numel():
+        if not stored.batch_size.numel():  # no window ended (a TensorDict's numel() of an empty batch is 1)
             return
         for buffer, part in zip(self.buffers, stored.chunk(self.seeds), strict=True):
             buffer.extend(part.select(*self.keys).reshape(-1))
@@ -70,8 +71,9 @@ class SeedReplay:
         """Seed k's entries, a single run's: its replay (up to its filled length), its pending windows."""
         pending = None if self.nstep is None else self.nstep.pending
         demonstrations = self.demonstrations
+        left_out = not self.saves_buffer
         return {
-            "buffer": checkpoint.buffer_state(self.buffers[k]),
+            "buffer": {"left_out": True} if left_out else checkpoint.buffer_state(self.buffers[k]),
             "nstep": None
             if self.nstep is None
             else {"pending": None if pending is None else pending.chunk(self.seeds)[k].to_dict()},
@@ -79,8 +81,15 @@ class SeedReplay:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """A run of one seed's entries (a batched run resumes seed by seed)."""
-        checkpoint.load_buffer_state(self.buffers[0], state["buffer"])
+        """A run of one seed's entries (a batched run resumes seed by seed); a checkpoint made with
+        ``train.checkpoint_replay=false`` leaves the buffer empty (said once)."""
+        if state["buffer"].get("left_out"):
+            print(
+                "resume: the checkpoint has no replay buffer (train.checkpoint_replay=false): training goes on "
+                "from an empty one, not with the uninterrupted run's numbers"
+            )
+        else:
+            checkpoint.load_buffer_state(self.buffers[0], state["buffer"])
         if self.nstep is not None:
             self.nstep.load_state_dict(state["nstep"])
         if self.demonstrations is not None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 from dataclasses import asdict, dataclass
 
+from uavvlc.learn.evaluation.video import evaluation_video
 from uavvlc.learn.evaluation.worker import Unfinished, periodic_evaluation
 
 
@@ -32,7 +33,7 @@ class FrameRows:
         self.run, self.members, self.eval_env, self.actor = run, members, eval_env, actor
         self.held: list[HeldRows] = []
         self.worker = None  # the evaluation worker, while training runs with one
-        self.dashboard = None  # while the loop runs
+        self.dashboards = None  # the run's open dashboards (Dashboards), while fit runs
         self.snapshot_actor = None  # a copy of the actor, for a held evaluation computed here
 
     def add_episode_means(self, frame: int, rows: list[dict]) -> None:
@@ -44,6 +45,10 @@ class FrameRows:
         """A frame's rows, held with their periodic evaluation (computed here, or sent to the worker:
         the rows are then held until it is in)."""
         held = HeldRows(frame, rows)
+        if evaluates and self.run.logger.video:  # the evaluation's first scenario, as a GIF
+            path = evaluation_video(self.actor, self.eval_env, self.run.train.eval_seed, self.members[0].out, frame)
+            if self.dashboards is not None:
+                self.dashboards.video(path, frame)
         if evaluates:
             if self.worker is None:
                 self.fill(held, periodic_evaluation(self.actor, self.eval_env, self.run, len(self.members)))
@@ -67,28 +72,39 @@ class FrameRows:
             row |= {f"eval/{k}": v for k, v in result.items()}
         held.actor_state = None
 
-    def write(self, wait: bool) -> None:
+    def write(self, wait: bool, should_stop=None) -> None:
         """Write the held rows whose evaluations are in, in order; ``wait``: all of them (the run's
-        end, done or stopped), waiting for the worker or computing them here."""
+        end, done or stopped), waiting for the worker or computing them here; ``should_stop``
+        answering true while waiting for the worker raises ``EvaluationStopped`` (a signal)."""
         while self.held:
             held = self.held[0]
             if held.actor_state is not None:
-                results = self.evaluation(held, wait)
+                results = self.evaluation(held, wait, should_stop)
                 if results is None:
                     return
                 self.fill(held, results)
-            self.held.pop(0)
-            for table, row in zip(self.members.tables, held.rows, strict=True):
-                table.append(row)
-            if self.dashboard is not None:
-                self.dashboard.log_metrics({k: v for k, v in held.rows[0].items() if k != "frame"}, step=held.frame)
+            self.append(self.held.pop(0))
 
-    def evaluation(self, held: HeldRows, wait: bool) -> list[dict] | None:
+    def write_unfinished(self) -> list[int]:
+        """Every held row, written as it is (those whose evaluation is not in: without its ``eval/``
+        columns, the checkpoint keeping what finishes them); the frames written so."""
+        frames = [held.frame for held in self.held if held.actor_state is not None]
+        while self.held:
+            self.append(self.held.pop(0))
+        return frames
+
+    def append(self, held: HeldRows) -> None:
+        for table, row in zip(self.members.tables, held.rows, strict=True):
+            table.append(row)
+        if self.dashboards is not None:  # a run with dashboards trains one seed (not_batched)
+            self.dashboards.row(held.rows[0])
+
+    def evaluation(self, held: HeldRows, wait: bool, should_stop=None) -> list[dict] | None:
         """The periodic evaluation of ``held``: the worker's (None: not yet, and not ``wait``), or,
         when the worker cannot deliver, computed here from the actor's weights at that frame."""
         if self.worker is not None:
             try:
-                return self.worker.policy(held.frame, wait)
+                return self.worker.policy(held.frame, wait, should_stop)
             except Unfinished:
                 pass
         if self.snapshot_actor is None:

@@ -19,14 +19,21 @@ from omegaconf import DictConfig
 class FailedJobsExitStatus(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         sweep = Path(config.hydra.sweep.dir)
-        failed = sorted(path.parent.name for path in sweep.glob("*/error.txt"))
-        stopped = sorted(path.parent.name for path in sweep.glob("*/summary.json") if _stopped(path))
+        # a job's own files, or its seeds' (train.seeds: <job>/seed<k>/), named by the job
+        failed = _jobs(sweep, "error.txt", lambda path: True)
+        stopped = _jobs(sweep, "summary.json", _stopped)
         if failed:
             print(f"{len(failed)} job(s) of the sweep failed (error.txt in each): {', '.join(failed)}")
         if stopped:
             print(f"{len(stopped)} job(s) stopped early with a checkpoint to resume: {', '.join(stopped)}")
         if failed or stopped:
             raise SystemExit(1)
+
+
+def _jobs(sweep: Path, name: str, holds) -> list[str]:
+    """The job folders of ``sweep`` whose own ``name`` or a seed's satisfies ``holds``."""
+    paths = [*sweep.glob(f"*/{name}"), *sweep.glob(f"*/seed*/{name}")]
+    return sorted({path.relative_to(sweep).parts[0] for path in paths if holds(path)})
 
 
 def _stopped(summary: Path) -> bool:

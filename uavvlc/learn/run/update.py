@@ -76,7 +76,8 @@ class Updater:
     (a stage of only those is skipped); the action penalty (``design.action_penalty``,
     ``lambda mean ||a||^2`` of the actor's action) joins the policy's terms once they are in. The
     family's target update follows the policy's stage (every ``policy_delay``-th update), also
-    during the burn-in. An update counts once its first step is taken.
+    during the burn-in. An update counts once its first step is taken; ``policy_updates`` counts
+    those in which the policy itself was stepped (the run is "trained" only after one).
     """
 
     def __init__(
@@ -100,6 +101,7 @@ class Updater:
         policy = [stage.every for stage in self.stages if stage.policy_terms]
         self.target_every = policy[-1] if policy else 1
         self.updates = 0
+        self.policy_updates = 0  # updates that stepped a policy term (a run with none is untrained)
 
     @classmethod
     def of(cls, algorithm: Algorithm, device) -> Updater:
@@ -120,6 +122,7 @@ class Updater:
         """One update on ``batch``; the outputs (detached) of each stage that stepped, by stage name."""
         index, outputs = self.updates, {}
         burning = index < self.burn_in
+        stepped_policy = False
         for stage, optimizer in zip(self.stages, self.optimizers, strict=True):
             terms = [t for t in stage.terms if not (burning and t in stage.policy_terms)]
             if (index + 1) % stage.every or not terms:
@@ -132,7 +135,9 @@ class Updater:
             check_finite(total, out, self.names)
             optimizer.step(total)
             self.updates = index + 1
+            stepped_policy = stepped_policy or any(t in stage.policy_terms for t in terms)
             outputs[stage.name] = out.detach()
+        self.policy_updates += int(stepped_policy)
         if self.target is not None and (index + 1) % self.target_every == 0:
             self.target.step()
         return outputs
@@ -148,16 +153,18 @@ class Updater:
 
     def state_dict(self) -> dict:
         states = {f"{s.name}_optim": opt.state_dict() for s, opt in zip(self.stages, self.optimizers, strict=True)}
-        return states | {"updates": self.updates}
+        return states | {"updates": self.updates, "policy_updates": self.policy_updates}
 
     def seed_state_dict(self, k: int) -> dict:
         """Seed k's entry, exactly its single run's."""
         states = {
             f"{s.name}_optim": opt.seed_state_dict(k) for s, opt in zip(self.stages, self.optimizers, strict=True)
         }
-        return states | {"updates": self.updates}
+        return states | {"updates": self.updates, "policy_updates": self.policy_updates}
 
     def load_state_dict(self, state: dict) -> None:
         for stage, optimizer in zip(self.stages, self.optimizers, strict=True):
             optimizer.load_state_dict(state[f"{stage.name}_optim"])
         self.updates = int(state["updates"])
+        # a checkpoint from before the count: every update then stepped its policy unless burning in
+        self.policy_updates = int(state.get("policy_updates", max(0, self.updates - self.burn_in)))

@@ -5,7 +5,8 @@ dimension, demonstrations, a non-csv logger): the seeds' single runs one after a
 It writes what a batched run writes (:mod:`uavvlc.learn.seeds.folders`: one single run's folder per
 seed, ``batch.json``), so sweeps, the report and the ladder read it alike, and each seed's numbers
 are exactly its single run's; it is only as fast as separate runs, one at a time. A stop (a signal,
-an error) ends the sequence: the seeds not begun have their folder's config and no summary.
+an error) ends the sequence: the seeds not begun have their folder's config and ``not_started.txt``
+saying why (the report lists them *not started*), and the batch's summary names them.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from uavvlc.learn.config import RunConfig
-from uavvlc.learn.records.summary import batch_summary
+from uavvlc.learn.records.run_folder import write_text_atomic
+from uavvlc.learn.records.summary import NOT_STARTED, batch_summary
 from uavvlc.learn.run.experiment import Experiment
 from uavvlc.learn.run.members import SeedRun
 
@@ -37,4 +39,13 @@ class SeedSequence:
             summaries.append(experiment.fit())
             if summaries[-1]["stopped_by"] or summaries[-1]["error"]:
                 break
-        return batch_summary(summaries, [member.run.seed for member in self.members[: len(summaries)]])
+        ended = summaries[-1]
+        why = ended["stopped_by"] or "an error"
+        for member in self.members[len(summaries) :]:  # said in each seed's folder, and by the batch
+            write_text_atomic(
+                member.out / NOT_STARTED,
+                f"seed {member.run.seed} was not started: the seeds run one after another and seed "
+                f"{self.members[len(summaries) - 1].run.seed} was ended by {why}\n",
+            )
+        summary = batch_summary(summaries, [member.run.seed for member in self.members[: len(summaries)]])
+        return summary | {"not_started": [member.run.seed for member in self.members[len(summaries) :]]}
