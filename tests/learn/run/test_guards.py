@@ -76,18 +76,23 @@ def test_a_sequential_sweep_stops_launching_after_a_signal(tmp_path):
     long_run = [item for item in TINY_16 if not item.startswith("train.total_decisions")] + [
         "train.total_decisions=40000"
     ]
-    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra.sweep.dir={tmp_path}", *long_run, "seed=0,1,2"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    metrics = tmp_path / f"0_{'seed=0'}"
-    deadline = time.time() + 120
-    while time.time() < deadline and not any(tmp_path.glob("0_*/metrics.csv")):
-        time.sleep(0.2)
-    process.send_signal(signal.SIGTERM)
-    output, _ = process.communicate(timeout=120)
-    assert process.returncode == 128 + signal.SIGTERM, output[-2000:]
-    jobs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    jobs, _ = signalled_sweep(tmp_path, [*long_run, "seed=0,1,2"], "0_*/metrics.csv", signal.SIGTERM)
     assert len(jobs) == 1 and jobs[0].startswith("0_"), jobs  # jobs 1 and 2 never started
-    assert (tmp_path / jobs[0] / "checkpoints" / "last.pt").is_file(), metrics
+    assert (tmp_path / jobs[0] / "checkpoints" / "last.pt").is_file()
+
+
+def signalled_sweep(folder, overrides: list[str], once: str, signum) -> tuple[list[str], str]:
+    """``python -m uavvlc.train -m`` into ``folder``, sent ``signum`` once a file matching ``once``
+    exists: it exits 128 + signum (asserted); its job folders and its output."""
+    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra.sweep.dir={folder}", *overrides]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and not any(folder.glob(once)):
+        time.sleep(0.1)
+    process.send_signal(signum)
+    output, _ = process.communicate(timeout=240)
+    assert process.returncode == 128 + signum, output[-3000:]
+    return sorted(p.name for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")), output
 
 
 def test_a_signal_in_the_final_evaluation_leaves_a_summary_and_its_exit_status(tmp_path, monkeypatch, capsys):
@@ -178,16 +183,8 @@ def test_a_signal_in_a_sequence_of_seeds_stops_the_sweep_with_its_exit_status(tm
     SIGINT while job 0's seed 1 trains: seed 1 stops with its checkpoint, seed 2 says it never started,
     the sweep launches no more jobs and exits 130 naming the stopped job."""
     longer = [item for item in QUICK if not item.startswith("train.total_decisions")] + ["train.total_decisions=1200"]
-    command = [sys.executable, "-m", "uavvlc.train", "-m", f"hydra.sweep.dir={tmp_path}", *longer]
-    command += ["algo=matd3,itd3", "train.seeds=3"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.time() + 240
-    while time.time() < deadline and not any(tmp_path.glob("0_*/seed1/metrics.csv")):
-        time.sleep(0.1)
-    process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=240)
-    assert process.returncode == 128 + signal.SIGINT, output[-3000:]
-    jobs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    overrides = [*longer, "algo=matd3,itd3", "train.seeds=3"]
+    jobs, output = signalled_sweep(tmp_path, overrides, "0_*/seed1/metrics.csv", signal.SIGINT)
     assert len(jobs) == 1 and jobs[0].startswith("0_"), jobs  # job 1 (itd3) never started
     job = tmp_path / jobs[0]
     assert json.loads((job / "seed0" / "summary.json").read_text())["stopped_by"] is None
