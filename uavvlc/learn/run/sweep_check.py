@@ -12,6 +12,8 @@ Registered in ``conf/config.yaml``.
 
 from __future__ import annotations
 
+import itertools
+
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
@@ -21,16 +23,20 @@ from omegaconf import DictConfig, open_dict
 from uavvlc.config import ConfigError
 from uavvlc.learn.compose import to_run_config
 
-BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
-
 
 def sweep_jobs(config: DictConfig) -> list[list[str]]:
-    """The jobs' overrides of a basic sweep, in the order the sweeper launches them."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-
+    """The jobs' overrides of a basic sweep, in the order Hydra's basic sweeper launches them (the
+    product of every key's values, keys in the order given: ``hydra.sweeper.params``, then the
+    command line's; a key given twice keeps its place and takes the later values)."""
     params = [f"{key}={value}" for key, value in (config.hydra.sweeper.get("params") or {}).items()]
-    overrides = OverridesParser.create().parse_overrides([*params, *config.hydra.overrides.task])
-    return [job for batch in BasicSweeper.split_arguments(overrides, None) for job in batch]
+    values: dict[str, list[str]] = {}
+    for override in OverridesParser.create().parse_overrides([*params, *config.hydra.overrides.task]):
+        key = override.get_key_element()
+        if override.is_sweep_override():
+            values[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
+        else:
+            values[key] = [f"{key}={override.get_value_element_as_str()}"]
+    return [list(job) for job in itertools.product(*values.values())]
 
 
 def refused_jobs(config: DictConfig) -> list[str]:
@@ -51,7 +57,7 @@ def refused_jobs(config: DictConfig) -> list[str]:
 
 class SweepCheck(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        if config.hydra.sweeper.get("_target_") != BASIC_SWEEPER:
+        if config.hydra.runtime.choices.get("hydra/sweeper") != "basic":
             return
         problems = refused_jobs(config)
         if problems:
