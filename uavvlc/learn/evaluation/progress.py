@@ -14,19 +14,18 @@ class FinalProgress:
     """The progress of evaluating ``policies`` policies (``label``) one whole episode each."""
 
     def __init__(self, run: RunConfig, label: str, policies: int):
-        self.enabled, self.bar = run.progress, None
+        self.enabled, self.bar, self.short = run.progress, None, label.split(" (")[0]
         self.steps = policies * run.scenario.decisions_per_episode
         scenarios = run.train.final_eval_envs
         episode = f"one {run.scenario.frames_per_episode}-frame episode on each of {scenarios} held-out scenarios"
         self.label = f"final evaluation of {label}: {episode}"
 
     def __enter__(self) -> FinalProgress:
+        print(f"{self.label} ({self.steps} steps)", flush=True)  # once; the bar's own label is short
         if self.enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.steps, desc=self.label, unit="step", dynamic_ncols=True)
-        else:
-            print(f"{self.label} ({self.steps} steps)", flush=True)
+            self.bar = tqdm(total=self.steps, desc=self.short, unit="step", dynamic_ncols=True)
         return self
 
     def __exit__(self, *exc) -> None:
