@@ -253,7 +253,7 @@ def test_a_failing_job_does_not_stop_the_others(tmp_path):
     assert missing in (failed[0] / "error.txt").read_text()
 
 
-FAST_SMOKE = ("mappo", "ippo", "apg")  # the families whose schedules once refused a tiny budget
+FAST_SMOKE = ("mappo", "apg")  # of the families whose schedules once refused a tiny budget (ippo: slow)
 
 
 @pytest.mark.parametrize(

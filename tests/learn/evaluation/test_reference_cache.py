@@ -19,7 +19,8 @@ from uavvlc.train import train
 REFERENCES = ("heuristic_policy_eval", "ceiling_policy_eval", "random_policy_eval")
 
 
-@pytest.mark.parametrize("worker", [True, False], ids=["worker", "no_worker"])
+# without the worker the references are computed in the run's process (the simpler path): slow only
+@pytest.mark.parametrize("worker", [True, pytest.param(False, marks=pytest.mark.slow)], ids=["worker", "no_worker"])
 def test_a_second_run_reads_the_references_and_they_are_the_same(tmp_path, monkeypatch, worker):
     overrides = (f"train.evaluation_worker={worker}",)
     first = train(compose_run(*overrides), tmp_path / "first")

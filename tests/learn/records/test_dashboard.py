@@ -74,7 +74,8 @@ def tensorboard_scalars(folder):
     return {tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]}
 
 
-@pytest.mark.parametrize("worker", [True, False], ids=["worker", "no_worker"])
+# without the worker every row is written as its frame ends (the simpler path): slow only
+@pytest.mark.parametrize("worker", [True, pytest.param(False, marks=pytest.mark.slow)], ids=["worker", "no_worker"])
 def test_every_row_and_the_summary_reach_every_dashboard(tmp_path, recorder, worker):
     summary = train(compose_run(BOTH, f"train.evaluation_worker={worker}"), tmp_path)
     (recorded,) = recorder
