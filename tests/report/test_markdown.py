@@ -253,3 +253,11 @@ def test_e7_draws_the_best_run_that_has_a_checkpoint(tmp_path):
     checkpoint("5")  # bounded cv seed 1, -0.1: the best of all now
     job, variant = pick_trajectory_job(read_sweep(root))
     assert job.path.name.startswith("5_") and job.steady_eval["reward"] == -0.1
+
+
+def test_a_report_of_one_run_folder_names_its_experiment_and_figure_after_the_run(tmp_path):
+    """Issue 40: no ``unnamed_curves.png`` for a run folder reported on its own."""
+    job = write_job(tmp_path, "00-59-23_modified_seed0", ["seed=0"], seed=0, experiment=None)
+    md = build_report(job, trajectory=False).read_text()
+    assert "## Experiment `00-59-23_modified_seed0`" in md
+    assert (job / "00-59-23_modified_seed0_curves.png").is_file() and "unnamed" not in md
