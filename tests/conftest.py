@@ -35,3 +35,12 @@ def _absl_handler_on_the_real_stderr() -> None:
 
 
 _absl_handler_on_the_real_stderr()
+
+
+@pytest.fixture(autouse=True)
+def fewer_bootstrap_draws(monkeypatch):
+    """rliable's bootstrap (the report's aggregate) with 200 draws, not the report's 2,000: what the
+    tests assert of it (the IQM, a probability of 0 or 1, the layout) does not depend on their number."""
+    from uavvlc.report import aggregate
+
+    monkeypatch.setattr(aggregate, "BOOTSTRAP_REPS", 200)

@@ -26,7 +26,10 @@ def test_iqm_probability_of_improvement_and_the_normalized_score(tmp_path):
     assert "| 4 | 2.5 [" in ca_row  # IQM of 1, 2, 3, 4: the mean of 2 and 3
     others = [line for line in lines if line.startswith("| scenario.motion=constant_velocity")]
     assert all("| 0.00 [0.00, 0.00] |" in line for line in others)  # never above any CA run
-    assert aggregate_lines(variants) == lines  # a fixed random state: the same report every time
+    state = np.random.get_state()[1].copy()
+    for _ in range(3):  # rliable draws from numpy's global generator: seeded, the same report each time
+        assert aggregate_lines(variants) == lines
+    assert (np.random.get_state()[1] == state).all()  # and the caller's generator as it was
 
 
 def test_the_report_adds_the_aggregate_and_export_writes_what_rliable_reads(tmp_path):

@@ -86,16 +86,23 @@ def estimates(scores: dict, first: str, others: list[str]):
     def iqm(matrix):
         return np.array([metrics.aggregate_iqm(matrix)])
 
-    point, interval = rly.get_interval_estimates(
-        scores, iqm, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
-    )
-    pairs = {f"{label},{first}": (scores[label], scores[first]) for label in others}
-    improve, improve_ci = rly.get_interval_estimates(
-        pairs,
-        metrics.probability_of_improvement,
-        reps=BOOTSTRAP_REPS,
-        random_state=np.random.RandomState(BOOTSTRAP_SEED),
-    )
+    # rliable's stratified resampling draws from numpy's global generator (its random_state seeds
+    # arch's part only): seeded here, and given back as it was, so the report is the same each time
+    outside = np.random.get_state()
+    np.random.seed(BOOTSTRAP_SEED)
+    try:
+        point, interval = rly.get_interval_estimates(
+            scores, iqm, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED)
+        )
+        pairs = {f"{label},{first}": (scores[label], scores[first]) for label in others}
+        improve, improve_ci = rly.get_interval_estimates(
+            pairs,
+            metrics.probability_of_improvement,
+            reps=BOOTSTRAP_REPS,
+            random_state=np.random.RandomState(BOOTSTRAP_SEED),
+        )
+    finally:
+        np.random.set_state(outside)
     return point, interval, improve, improve_ci
 
 

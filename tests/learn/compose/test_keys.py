@@ -40,11 +40,19 @@ def test_field_comments_reads_trailing_and_leading_comments():
 
 
 @pytest.mark.parametrize("module", ["train", "evaluate", "ladder"])
-def test_help_names_the_keys_and_no_schema(module):
-    done = subprocess.run(
-        [sys.executable, "-m", f"uavvlc.{module}", "--help"], capture_output=True, text=True, cwd=ROOT, timeout=120
-    )
-    assert done.returncode == 0, done.stderr
-    assert "docs/keys.md" in done.stdout and "_schema" not in done.stdout
+def test_help_names_the_keys_and_no_schema(module, capsys):
+    """``python -m uavvlc.<module> --help`` (Hydra's entry points in a process of their own: their help
+    reconfigures logging; the ladder's in this one)."""
+    if module == "ladder":
+        from uavvlc.ladder import main
+
+        assert main(["--help"]) == 0
+        out = capsys.readouterr().out
+    else:
+        command = [sys.executable, "-m", f"uavvlc.{module}", "--help"]
+        done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=120)
+        assert done.returncode == 0, done.stderr
+        out = done.stdout
+    assert "docs/keys.md" in out and "_schema" not in out
     if module == "train":
-        assert "train: paper, quick, smoke, standard" in done.stdout
+        assert "train: paper, quick, smoke, standard" in out
