@@ -1,0 +1,6 @@
+- algo=shac
+- +experiment=algorithms
+- budget=standard
+- seed=0
+- train.seeds=3
+- progress=False

@@ -1,0 +1,6 @@
+- algo=shac
+- +experiment=algorithms
+- budget=standard
+- seed=3
+- train.seeds=2
+- progress=False

@@ -1,0 +1,5 @@
+- algo=shac
+- +experiment=algorithms
+- budget=standard
+- progress=False
+- seed=3
