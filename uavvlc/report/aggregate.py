@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uavvlc.report.ladder import closure
 from uavvlc.report.sweep import Sweep, Variant
 
 BOOTSTRAP_REPS = 2000  # rliable's stratified bootstrap; its default 50,000 takes minutes per table
@@ -43,9 +44,8 @@ def run_scores(variant: Variant) -> dict[str, list]:
         refs = job.steady_references or {}
         heuristic, random = (refs.get(name) or {} for name in ("heuristic", "random"))
         top, bottom = heuristic.get("reward"), random.get("reward")
-        gap = None if top is None or bottom is None else top - bottom
         steady.append(learned)
-        normalized.append(None if not gap else (learned - bottom) / gap)
+        normalized.append(closure(learned, bottom, top))  # the ladder's closure from random
         seeds.append(job.seed)
     return {"steady_reward": steady, "normalized": normalized, "seeds": seeds}
 
