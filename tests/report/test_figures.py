@@ -160,3 +160,31 @@ def test_real_tiny_run_with_trajectories(tmp_path):
     for ext in ("png", "pdf"):
         assert (job.parent / f"e7_trajectories.{ext}").stat().st_size > 1000
         assert (job.parent / f"unnamed_curves.{ext}").exists()
+
+
+def test_a_copy_without_checkpoints_keeps_the_e7_its_report_drew(tmp_path):
+    """docs/results holds sweeps copied without their checkpoints: rebuilding the report (to add the
+    bound, say) keeps E7's figure and its text, and says the checkpoint is gone."""
+    import shutil
+
+    job = tmp_path / "sweep" / "0_algo=modified"
+    train(compose_run("algo=modified"), job)
+    first = build_report(job.parent, trajectory_frames=2).read_text()
+    drawn = first.split("## E7", 1)[1].split("## All job folders", 1)[0]
+    assert "](e7_trajectories.png)" in drawn and f"Run `{job.name}`" in drawn
+    shutil.rmtree(job / "checkpoints")
+    (job / "metrics.csv").unlink()  # nor its curves: the figure the first build drew stays, said so
+    curves = sorted(job.parent.glob("*_curves.png"))
+    assert len(curves) == 1
+    drawn_bytes = curves[0].read_bytes()
+    again = build_report(job.parent, trajectory_frames=2).read_text()
+    assert curves[0].read_bytes() == drawn_bytes and f"]({curves[0].name})" in again
+    assert "The figure of an earlier build of this report (this folder holds no runs' metrics.csv)" in again
+    kept = again.split("## E7", 1)[1].split("## All job folders", 1)[0]
+    assert "the run's checkpoint is not in this folder" in kept
+    assert (
+        kept.replace(" (Drawn by an earlier build of this report; the run's checkpoint is not in this folder.)", "")
+        == drawn
+    )
+    (job.parent / "e7_trajectories.png").unlink()  # the note alone is not a figure
+    assert "Not drawn: no ok run with `checkpoints/final.pt`." in build_report(job.parent).read_text()

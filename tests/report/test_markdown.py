@@ -72,16 +72,17 @@ def test_algorithms_claim_needs_every_baseline(tmp_path):
             )
     variants = read_sweep(tmp_path).variants["algorithms"]
     labels = [v.label for v in variants]
-    missing = ["modified_team", "ddpg", "masac", "isac", "mappo", "ippo"]
+    missing = ["modified_team", "ddpg", "masac", "isac", "mappo", "ippo", "shac"]
     assert [label for label in labels if "not in this sweep" in label] == [
         f"algo={name} (listed in the experiment, not in this sweep)" for name in missing
     ]
-    claim, team, families = claims_for(report.EXPERIMENTS["algorithms"], variants)
+    claim, team, families, gradient = claims_for(report.EXPERIMENTS["algorithms"], variants)
     assert claim.verdict == "inconclusive"  # two reproduced, ddpg missing
     assert sum("**reproduced**" in line.split("; episode-mean eval")[0] for line in claim.lines) == 2
     assert "no ok runs of ddpg" in claim.lines[-1]
     assert team.verdict == "inconclusive" and "no ok runs of modified_team" in team.lines[0]
     assert families.verdict == "inconclusive" and "no ok runs of masac" in families.lines[0]
+    assert gradient.verdict == "inconclusive" and "no ok runs of shac" in gradient.lines[0]
 
 
 def grid_sweep(root: Path, final_of) -> Path:

@@ -188,3 +188,19 @@ def test_a_spread_over_one_scenario_may_be_nan_and_the_job_stays_ok(tmp_path):
     job = write_job(tmp_path, "w", ["seed=0"], seed=0, experiment=None)
     _edit_summary(job, lambda s: s["final_eval"].update(reward_sd=float("nan")))
     assert load_job(job).ok
+
+
+def test_runs_made_before_a_scenario_key_existed_share_the_references_setting_of_its_default(tmp_path):
+    """A run whose config lacks a key added later (it ran at the key's default) is in the same
+    reference setting as a newer run at that default; a key at another value is another setting."""
+    from uavvlc.report.sweep import reference_groups
+
+    for num, (algo, extra) in enumerate([("modified", {}), ("maddpg", {"differentiable": False})]):
+        overrides = [f"algo={algo}", "seed=0", "+experiment=algorithms"]
+        write_job(tmp_path, f"{num}_j", overrides, seed=0, experiment="algorithms", scenario=extra, algo=algo)
+    variants = read_sweep(tmp_path).variants["algorithms"]
+    assert [len(jobs) for jobs in reference_groups(variants).values()] == [2]
+    overrides = ["algo=ddpg", "seed=0", "+experiment=algorithms"]
+    write_job(tmp_path, "2_j", overrides, seed=0, experiment="algorithms", scenario={"alpha": 0.2}, algo="ddpg")
+    variants = read_sweep(tmp_path).variants["algorithms"]
+    assert sorted(len(jobs) for jobs in reference_groups(variants).values()) == [1, 2]

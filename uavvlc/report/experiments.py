@@ -117,7 +117,7 @@ EXPERIMENTS = {
         Experiment(
             "E3",
             "algorithms",
-            "modified MADDPG against MADDPG, dec-MADDPG and DDPG; beside them the SAC and PPO families",
+            "modified MADDPG against MADDPG, dec-MADDPG and DDPG; beside them the SAC and PPO families and SHAC",
             ("algo.name",),
             ("algo", "algo.name"),
             Figure("curves", "E3: algorithms"),
@@ -139,6 +139,12 @@ EXPERIMENTS = {
                     "families (masac, isac, mappo, ippo) on the same budget (E3).",
                     "modified",
                     ("masac", "isac", "mappo", "ippo"),
+                ),
+                PairwiseClaim(
+                    "Beyond the paper (SPEC 8c): learning through the physics (SHAC, the analytic-gradient "
+                    "learner) earns more reward than the paper's modified MADDPG on the same budget (E3).",
+                    "shac",
+                    ("modified",),
                 ),
             ),
         ),

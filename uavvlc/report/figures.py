@@ -140,8 +140,8 @@ def figure_curves(
     """Per metric the training curve (top) and the periodic evaluation's steady state (bottom),
     with the heuristic, ceiling [D17] and random references' evaluations as horizontal lines."""
     plt = _pyplot()
-    shown = [v for v in variants if v.ok_jobs]
-    if not shown:
+    shown = [v for v in variants if any(j.curves for j in v.ok_jobs)]
+    if not shown:  # no metrics.csv in the folder (a copy without them): nothing to draw
         return []
     names, colours = _display_names(exp, shown), _colours(shown, colour_by)
     fig, axes = plt.subplots(2, len(metrics), figsize=(4.6 * len(metrics), 7.2), squeeze=False)
@@ -373,6 +373,13 @@ def experiment_figures(exp: Experiment | None, name: str, variants: list[Variant
     if figure.kind == "grid":
         return figure_grid(variants, root, stem)
     return figure_curves(variants, exp, figure.metrics, root, stem, figure.title, figure.colour_by)
+
+
+def kept_figures(exp: Experiment | None, name: str, root: Path) -> list[Path]:
+    """The experiment's figure as an earlier build of the report drew it (PNG and PDF), if there."""
+    stem = f"{exp.id.lower()}_{exp.name}" if exp else f"{_safe(name)}_curves"
+    paths = [root / f"{stem}.{ext}" for ext in ("png", "pdf")]
+    return paths if all(p.is_file() for p in paths) else []
 
 
 def _safe(name: str) -> str:

@@ -5,13 +5,22 @@ claims with their measured effects and verdicts, the figure links, and the comma
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from uavvlc.learn.evaluation.placement import BoundSearch
 from uavvlc.report.aggregate import aggregate_lines, export
+from uavvlc.report.bound import BOUND_FILE, bound_lines, compute_bounds, current_bounds
 from uavvlc.report.experiments import EXPERIMENTS, Experiment, PairwiseClaim
-from uavvlc.report.figures import TRAJECTORY_DECISIONS, experiment_figures, figure_trajectories, rollout_trajectories
+from uavvlc.report.figures import (
+    TRAJECTORY_DECISIONS,
+    experiment_figures,
+    figure_trajectories,
+    kept_figures,
+    rollout_trajectories,
+)
 from uavvlc.report.formatting import MISSING, fmt, fmt_estimate, fmt_pct
 from uavvlc.report.overrides import canon
 from uavvlc.report.stats import (
@@ -465,9 +474,9 @@ def build_report(
     md.append("The claims first, then each experiment's tables and figures; the definitions at the end.")
     md.append("")
 
-    sections, all_verdicts = [], []
+    sections, all_verdicts, bounds = [], [], current_bounds(sweep)
     for name, variants in sweep.variants.items():
-        section, verdicts = _experiment_section(name, variants, sweep, root)
+        section, verdicts = _experiment_section(name, variants, sweep, root, bounds)
         sections += section
         all_verdicts += verdicts
     if all_verdicts:  # what a reader came for, first
@@ -506,7 +515,9 @@ def _not_swept_line(variants: list[Variant]) -> list[str]:
     return [*lines, ""] if lines else []
 
 
-def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: Path) -> tuple[list[str], list]:
+def _experiment_section(
+    name: str, variants: list[Variant], sweep: Sweep, root: Path, bounds: list[dict]
+) -> tuple[list[str], list]:
     """One experiment's part of report.md (tables, unused runs, claims, figures) and its verdicts."""
     exp = EXPERIMENTS.get(name)
     heading = f"{exp.id}: {exp.title} (`{name}`)" if exp else f"Experiment `{name}` (not one of SPEC 10's: generic)"
@@ -524,6 +535,7 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
         md += [f"### {title[0].upper() + title[1:]} ± 95% CI over seeds", ""]
         md += _table(swept, source, sweep.plan)
         md.append("")
+    md += bound_lines(name, swept, bounds, f"python -m uavvlc.report {root}") if swept else []
     md += aggregate_lines(swept)
     md += _repeated_seed_lines(variants, root)
     bad = [j for v in variants for j in v.jobs if not j.ok]
@@ -536,7 +548,10 @@ def _experiment_section(name: str, variants: list[Variant], sweep: Sweep, root: 
         md += [f"### Claim: {claim.text}", "", f"Verdict: **{claim.verdict}**{how}", ""] + claim.lines + [""]
         verdicts.append((exp.id, claim.text, claim.verdict))
     paths = experiment_figures(exp, name, variants, root)
-    md += _figure_links(paths, root) if paths else ["No figure: no ok runs with metrics.", ""]
+    kept = [] if paths else kept_figures(exp, name, root)
+    if kept:
+        md += ["The figure of an earlier build of this report (this folder holds no runs' metrics.csv):", ""]
+    md += _figure_links(paths or kept, root) if paths or kept else ["No figure: no ok runs with metrics.", ""]
     return md, verdicts
 
 
@@ -565,6 +580,9 @@ def _status_counts(jobs: list[Job]) -> str:
     return ", ".join(f"{n} {s}" for s, n in sorted(counts.items())) or "none"
 
 
+TRAJECTORY_NOTE = "e7_trajectories.json"  # E7's text as drawn, for a later build without the checkpoint
+
+
 def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, chosen) -> list[str]:
     md = ["## E7: UAV trajectories and user tracks of a trained policy, beside the heuristic's", ""]
     if not enabled:
@@ -577,7 +595,7 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
     else:
         picked = pick_trajectory_job(sweep)
         if picked is None:
-            return md + ["Not drawn: no ok run with `checkpoints/final.pt`.", ""]
+            return md + (_kept_trajectory(root) or ["Not drawn: no ok run with `checkpoints/final.pt`.", ""])
         job, variant = picked
         checkpoint = job.path / "checkpoints" / "final.pt"
         where = job.path.relative_to(root).as_posix() or "."
@@ -600,7 +618,22 @@ def _trajectory_section(sweep: Sweep, root: Path, enabled: bool, frames: int, ch
         "(`uavvlc.policies`) on the same scenario (same start, same user motion), on the same axes."
     )
     md.append("")
-    return md + _figure_links(paths, root)
+    drawn = [md[-2], "", *_figure_links(paths, root)]
+    (root / TRAJECTORY_NOTE).write_text(json.dumps({"lines": drawn}, indent=2))
+    return md + drawn[2:]
+
+
+def _kept_trajectory(root: Path) -> list[str] | None:
+    """E7 as an earlier build of this report drew it, when its checkpoint is no longer in the folder
+    (a copy without checkpoints, as in docs/results) but its figure and note are."""
+    try:
+        lines = json.loads((root / TRAJECTORY_NOTE).read_text())["lines"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not (root / "e7_trajectories.png").is_file():
+        return None
+    kept = "(Drawn by an earlier build of this report; the run's checkpoint is not in this folder.)"
+    return [lines[0] + " " + kept, *lines[1:]]
 
 
 def _runs_table(sweep: Sweep, root: Path) -> list[str]:
@@ -632,7 +665,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--export", action="store_true", help="also write rliable_scores.json: the runs' scores as rliable reads them"
     )
+    parser.add_argument(
+        "--bound",
+        action="store_true",
+        help=f"compute the placement bound (SPEC 8c) of the heuristic and each setting's best run into {BOUND_FILE}",
+    )
+    parser.add_argument("--bound-candidates", type=int, default=BoundSearch.candidates, help="placements per round")
+    parser.add_argument("--bound-rounds", type=int, default=BoundSearch.rounds, help="rounds of the bound's search")
     args = parser.parse_args(argv)
+    if args.bound_candidates < 2 or args.bound_rounds < 1:
+        parser.error(
+            f"--bound-candidates={args.bound_candidates} (allowed >= 2), "
+            f"--bound-rounds={args.bound_rounds} (allowed >= 1)"
+        )
+    if args.bound and args.sweep.is_dir():
+        print(f"wrote {compute_bounds(read_sweep(args.sweep), BoundSearch(args.bound_candidates, args.bound_rounds))}")
     try:
         path = build_report(args.sweep, not args.no_trajectory, args.trajectory_frames, args.trajectory_run)
     except FileNotFoundError as err:

@@ -616,6 +616,17 @@ def _sort_key(exp: Experiment, variant: Variant):
     return (*parts, variant.label)
 
 
+def _scenario_with_defaults(scenario):
+    """The scenario with every key: a run made before a key existed ran at its default (new keys
+    default to the old behaviour), so it is the same setting as a newer run's at that default."""
+    from uavvlc.config import ConfigError, ScenarioConfig
+
+    try:
+        return ScenarioConfig.from_node(scenario).to_dict()
+    except (ConfigError, TypeError, ValueError):  # a key since removed, or not a scenario: as written
+        return scenario
+
+
 def reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
     """Ok jobs grouped by the setting their references ran in (scenario, held-out seeds, and the
     partial control [D15] the random reference draws under)."""
@@ -624,7 +635,7 @@ def reference_groups(variants: list[Variant]) -> dict[str, list[Job]]:
         for job in variant.ok_jobs:
             cfg = job.config or {}
             setting = {
-                "scenario": cfg.get("scenario"),
+                "scenario": _scenario_with_defaults(cfg.get("scenario")),
                 "eval": [lookup(cfg, f"train.{k}") for k in ("eval_seed", "final_eval_envs")],
                 "control": cfg.get("control") or {"motion": "agents", "allocation": "agents"},
             }

@@ -12,8 +12,11 @@ from reset), three team rewards of that one decision (the mean of the UAVs' loca
   the heuristic's targets and the policy's own positions, so it is at least both.
 
 The users' motion does not depend on the UAVs, so for one seed the instants' users are the same
-for every policy: the last two figures are the same for every policy of a scenario (an instrument,
-not a policy: it teleports). Each figure comes with its 95% interval over the scenarios.
+for every policy, and the last two figures nearly so: they depend on the policy only through the
+heuristic's k-means, which starts from where the UAVs are, and the search's first round, which
+holds the policy's positions (measured on E4's scenario: hovering at the targets +0.238 beside the
+heuristic, +0.235 beside a learned policy). An instrument, not a policy: it teleports. Each figure
+comes with its 95% interval over the scenarios.
 """
 
 from __future__ import annotations
@@ -27,7 +30,9 @@ from tensordict import TensorDict
 
 from uavvlc.env import UavVlcEnv
 from uavvlc.env.actions import layout_of, velocity_command
-from uavvlc.learn.evaluation.episodes import episode_steps, steady_frames
+from uavvlc.learn.config import control_split
+from uavvlc.learn.designs.env import with_control
+from uavvlc.learn.evaluation.episodes import episode_steps, make_policy, steady_frames
 from uavvlc.policies import HeuristicPolicy
 
 ELITE_SHARE = 0.1  # the share of a round's candidates that refit the search
@@ -148,3 +153,11 @@ def placement_bound(policy, env, scenario, seed: int, search: BoundSearch) -> di
     out = {name: interval(values) for name, values in per_scenario.items()}
     out["best_hover_minus_policy"] = interval(per_scenario["best_hover"] - per_scenario["policy_at_instants"])
     return out | {"instants": len(instants), "scenarios": scenarios, **vars(search)}
+
+
+def policy_bound(spec: str, scenario, control, design, seed: int, envs: int, search: BoundSearch, device="cpu") -> dict:
+    """:func:`placement_bound` of the policy ``spec`` (``heuristic``, ``checkpoint:PATH``, ...) on
+    ``envs`` held-out scenarios of ``seed``, under its partial control [D15] and design."""
+    env = UavVlcEnv(scenario, batch_size=envs, device=device, seed=seed)
+    env = with_control(env, control_split(control, scenario), design)
+    return placement_bound(make_policy(spec, env, seed=seed), env, scenario, seed, search)
