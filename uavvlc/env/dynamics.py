@@ -75,13 +75,7 @@ def step(
     association = selection.association  # [F, M, B], 0/1
     power = allocate_power(cfg, layout.power(link_action, dim=-2), association, BATCH_LAST)
     links = link_state(cfg, gains[:S], association, power, BATCH_LAST, served=selection.served)
-    user_rate = links.link_rate.sum(BATCH_LAST.uav)  # [S, M, B]
-    outage = outage_share(cfg, user_rate, BATCH_LAST)  # [S, B]
-    if tracked(cos_angle):  # the users each UAV wants (a positive preference), served or out of its view
-        wanted = float_mask(torch.gt, preference, 0.0)
-        lost = None if temperatures.outage_hedge else in_outage(cfg, user_rate.detach())
-        outage = soft_outage(cfg.channel, outage, cos_angle[:S], wanted, BATCH_LAST, temperatures.outage, lost)
-    outage = slot_mean(outage)  # [B]
+    outage = step_outage(cfg, links, cos_angle[:S], preference, temperatures)  # [B]
     link_rate = slot_mean(links.link_rate)
     reward = local_reward(cfg, link_rate, power, outage, BATCH_LAST)  # [F, B]
     if cfg.global_reward == "interference":
@@ -111,6 +105,19 @@ def step(
         global_reward=global_reward.unsqueeze(-1),
         truncated=next_slot >= cfg.slots_per_frame * cfg.frames_per_episode,
     )
+
+
+def step_outage(
+    cfg: ScenarioConfig, links, cos_angle: torch.Tensor, preference: torch.Tensor, temperatures: Temperatures
+) -> torch.Tensor:
+    """The step's outage share ``[B]``; on the differentiable path with its surrogate gradient."""
+    user_rate = links.link_rate.sum(BATCH_LAST.uav)  # [S, M, B]
+    outage = outage_share(cfg, user_rate, BATCH_LAST)  # [S, B]
+    if tracked(cos_angle):  # the users each UAV wants (a positive preference), served or out of its view
+        wanted = float_mask(torch.gt, preference, 0.0)
+        lost = None if temperatures.outage_hedge else in_outage(cfg, user_rate.detach())
+        outage = soft_outage(cfg.channel, outage, cos_angle, wanted, BATCH_LAST, temperatures.outage, lost)
+    return slot_mean(outage)
 
 
 def frame_start(cfg: ScenarioConfig, state: dict, command: torch.Tensor, rng) -> dict[str, torch.Tensor]:

@@ -200,7 +200,6 @@ def figure_min_rate(variants: list[Variant], out: Path, stem: str):
 
 def figure_grid(variants: list[Variant], out: Path, stem: str):
     plt = _pyplot()
-    from matplotlib.lines import Line2D
 
     # the steady-state eval, the source E5's claims are judged on (a sweep copied without its
     # metrics.csv has no training window, and the training frames carry exploration noise)
@@ -243,16 +242,7 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
             lw=1,
         )
         _heuristic_point(ax, variant, (power.mean, rate.mean), markers[fm_values.index(fm) % len(markers)])
-    handles = [
-        Line2D([], [], ls="", marker=markers[i % len(markers)], color="0.3", label=f"F={fmt(f, 3)}, M={fmt(m, 3)}")
-        for i, (f, m) in enumerate(fm_values)
-    ]
-    handles += [
-        Line2D([], [], ls="", marker="o", color="0.3", label="CoMP on (filled)"),
-        Line2D([], [], ls="", marker="o", color="0.3", mfc="none", label="CoMP off (hollow)"),
-        Line2D([], [], ls="", marker="o", color="0.6", ms=4, label="heuristic (grey, line to the policy)"),
-    ]
-    ax.legend(handles=handles, fontsize=7, loc="best")
+    ax.legend(handles=_grid_legend(fm_values, markers), fontsize=7, loc="best")
     scalar = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
     fig.colorbar(scalar, ax=ax, label="alpha")
     ax.set_xlabel("total power (W), steady-state eval")
@@ -261,6 +251,21 @@ def figure_grid(variants: list[Variant], out: Path, stem: str):
     ax.set_title("E5: rate against power, one point per variant (95% CI bars)", fontsize=10)
     fig.tight_layout()
     return _save(fig, out, stem)
+
+
+def _grid_legend(fm_values: list[tuple], markers: str) -> list:
+    """E5's legend: a marker per (F, M) cell, the fill for CoMP, the heuristic's grey point."""
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], ls="", marker=markers[i % len(markers)], color="0.3", label=f"F={fmt(f, 3)}, M={fmt(m, 3)}")
+        for i, (f, m) in enumerate(fm_values)
+    ]
+    return handles + [
+        Line2D([], [], ls="", marker="o", color="0.3", label="CoMP on (filled)"),
+        Line2D([], [], ls="", marker="o", color="0.3", mfc="none", label="CoMP off (hollow)"),
+        Line2D([], [], ls="", marker="o", color="0.6", ms=4, label="heuristic (grey, line to the policy)"),
+    ]
 
 
 def _heuristic_point(ax, variant: Variant, policy: tuple[float, float], marker: str):
