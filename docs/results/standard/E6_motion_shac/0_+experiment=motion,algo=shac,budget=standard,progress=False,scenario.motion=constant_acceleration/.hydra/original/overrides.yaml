@@ -1,0 +1,5 @@
+- scenario.motion=constant_acceleration
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=motion

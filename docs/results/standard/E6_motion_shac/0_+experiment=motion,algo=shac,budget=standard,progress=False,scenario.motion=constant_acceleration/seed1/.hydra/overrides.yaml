@@ -1,0 +1,6 @@
+- scenario.motion=constant_acceleration
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=motion
+- seed=1

@@ -1,0 +1,5 @@
+- scenario.motion=constant_velocity
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=motion

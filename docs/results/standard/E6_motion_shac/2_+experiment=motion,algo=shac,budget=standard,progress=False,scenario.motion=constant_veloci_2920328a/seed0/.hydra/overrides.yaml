@@ -1,0 +1,6 @@
+- scenario.motion=constant_velocity_bounded
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=motion
+- seed=0
