@@ -95,10 +95,11 @@ def test_min_rate_sweep_is_log_spaced_past_where_it_binds():
 
 def test_algorithms():
     cfg, jobs = jobs_of("algorithms")
-    # SPEC 10's E3: the four algorithms, `modified` with both global rewards [D12]; the SAC and PPO families
+    # SPEC 10's E3: the four algorithms, `modified` with both global rewards [D12]; the SAC and PPO
+    # families; the analytic-gradient learner through the differentiable env (SPEC 8c)
     paper = ["ddpg", "dec_maddpg", "maddpg", "modified", "modified_team"]
-    assert sorted({j["algo"] for j in jobs}) == sorted([*paper, "masac", "isac", "mappo", "ippo"])
-    assert len(jobs) == 9 and seeds_of(cfg, jobs) == [0, 1, 2]
+    assert sorted({j["algo"] for j in jobs}) == sorted([*paper, "masac", "isac", "mappo", "ippo", "shac"])
+    assert len(jobs) == 10 and seeds_of(cfg, jobs) == [0, 1, 2]
 
 
 def test_comp_at_five_uavs_fifteen_users():
