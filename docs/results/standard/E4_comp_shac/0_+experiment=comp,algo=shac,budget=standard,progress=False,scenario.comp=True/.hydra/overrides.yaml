@@ -1,0 +1,5 @@
+- scenario.comp=True
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=comp

@@ -1,0 +1,6 @@
+- scenario.comp=True
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=comp
+- seed=3

@@ -1,0 +1,5 @@
+- scenario.comp=False
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=comp

@@ -1,0 +1,6 @@
+- scenario.comp=False
+- budget=standard
+- algo=shac
+- progress=False
+- +experiment=comp
+- seed=4
