@@ -1,0 +1,5 @@
+- algo=shac
+- budget=standard
+- progress=False
+- +experiment=algorithms
+- control.allocation=heuristic

@@ -1,0 +1,6 @@
+- algo=shac
+- budget=standard
+- progress=False
+- +experiment=algorithms
+- control.allocation=heuristic
+- seed=1

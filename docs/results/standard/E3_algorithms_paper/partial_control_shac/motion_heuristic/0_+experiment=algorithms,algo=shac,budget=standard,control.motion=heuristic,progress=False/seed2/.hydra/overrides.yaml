@@ -1,0 +1,6 @@
+- algo=shac
+- budget=standard
+- progress=False
+- +experiment=algorithms
+- control.motion=heuristic
+- seed=2
